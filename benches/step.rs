@@ -1,0 +1,2 @@
+//! Simulator step benchmark (being built).
+fn main() {}

@@ -1,0 +1,2 @@
+//! Fits and estimators over stored results: critical point, log-fits, power-law
+//! exponent, velocity-distribution collapse.

@@ -1,0 +1,1 @@
+//! Campaign specs: parsing and validation, expansion into jobs, job keys, partitions.

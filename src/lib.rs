@@ -1,0 +1,25 @@
+//! `shatter`: fragmentation experiments with a bonded Voronoi-polygon disc hitting a
+//! frictionless plate (Behera, Kun, McNamara & Herrmann 2005).
+//!
+//! Data flows one way: [`campaign`] expands a spec into jobs; [`runner`] runs them on a
+//! worker pool with the [`sim`] simulator and hands results to [`store`] (SQLite);
+//! [`analysis`] reads the store; [`report`] writes tables, fits and plots; [`cli`] is
+//! the only module that talks to the user.
+
+pub mod analysis;
+pub mod campaign;
+pub mod cli;
+pub mod report;
+pub mod runner;
+pub mod sim;
+pub mod store;
+
+/// Crate version and git commit (when built from a checkout), recorded with every job.
+pub fn code_version() -> String {
+    let commit = env!("SHATTER_GIT_COMMIT");
+    if commit.is_empty() {
+        env!("CARGO_PKG_VERSION").to_string()
+    } else {
+        format!("{}+{}", env!("CARGO_PKG_VERSION"), commit)
+    }
+}

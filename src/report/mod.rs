@@ -1,0 +1,1 @@
+//! Reports: tables (Markdown, CSV), plots (SVG) and crack-pattern pictures.

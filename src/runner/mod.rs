@@ -1,0 +1,1 @@
+//! The worker pool: runs jobs with the simulator and hands results to the single writer.

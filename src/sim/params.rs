@@ -1,0 +1,380 @@
+//! Every parameter of one simulation run, in one struct with one `Default`.
+//!
+//! The field names are the parameter keys of the whole tool: `--set KEY=VALUE`, the
+//! `[model]` table of a campaign spec, the `params` object of `simulate --json` and the
+//! store all use them. Units are CGS (cm, g, s, dyn); angles are in degrees.
+
+use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value};
+
+use super::SimError;
+
+/// Version of the model: bumped whenever a change alters the results of a job, so that
+/// results of older models get other job keys and are never mixed in.
+pub const MODEL_VERSION: u32 = 1;
+
+/// Time-integration scheme.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Integrator {
+    /// Gear's 6-value (5th-order) predictor-corrector, as in the paper.
+    Gear,
+    /// Velocity Verlet (2nd order), offered for comparison.
+    Verlet,
+}
+
+/// All parameters of one run. Every field is a key; see the module docs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Params {
+    /// Disc radius R, cm (default: 30).
+    pub radius: f64,
+    /// Impact speed v0, cm/s (default: 250).
+    pub v0: f64,
+    /// Impact angle to the horizontal, degrees, 0 < theta <= 90 (default: 90 = normal).
+    pub theta: f64,
+    /// Seed of the random lattice; the seed alone decides the lattice (default: 1).
+    pub seed: u64,
+
+    /// Side `a` of the lattice cells, i.e. the typical polygon size, cm (default: 1).
+    pub polygon_size: f64,
+    /// Disorder xi of the vectorizable random lattice, 0 < xi <= 1 (default: 0.8).
+    pub disorder: f64,
+    /// Clipped boundary pieces smaller than this fraction of a^2 are dropped (default: 0.1).
+    pub min_cell_fraction: f64,
+    /// Number of sides of the polygon that approximates the disc boundary (default: 128).
+    pub circle_segments: u32,
+    /// Density rho, g/cm^3; every polygon is 1 cm thick (default: 5).
+    pub density: f64,
+    /// Young's modulus E of the polygons (contact stiffness), dyn/cm^2 (default: 1e10).
+    pub young_modulus: f64,
+    /// Young's modulus E_b of the beams, dyn/cm^2 (default: 1e10).
+    pub beam_modulus: f64,
+    /// Stiffness E_p of the plate contact, dyn/cm^2 (default: 1e11).
+    pub plate_modulus: f64,
+    /// Breaking threshold of the axial strain, dimensionless (default: 0.006).
+    pub eps_th: f64,
+    /// Breaking threshold of the end rotation, degrees (default: 3).
+    pub theta_th: f64,
+    /// Only stretching (eps > 0) counts towards the strain term of the breaking rule
+    /// (default: true, the papers' variant).
+    pub tension_only: bool,
+    /// Whether beams may break at all (default: true; false for elastic tests).
+    pub breaking: bool,
+    /// Coulomb friction coefficient mu between polygons; the plate is frictionless
+    /// (default: 0.3).
+    pub friction: f64,
+    /// Tangential spring of the Cundall-Strack friction, as a fraction of E * 1 cm
+    /// (default: 0.25).
+    pub tangential_ratio: f64,
+    /// Normal damping rate gamma_n of polygon contacts, 1/s: the damping force is
+    /// `-gamma_n m_eff v_n` (default: 2e4, a restitution near 0.6 for a typical pair).
+    pub contact_damping: f64,
+    /// Vertical damping rate of the plate contact, 1/s: `-gamma_p m v_y` (default: 6e4).
+    pub plate_damping: f64,
+    /// Damping rate of the beams, 1/s, on the relative velocity of the two ends
+    /// (default: 0).
+    pub beam_damping: f64,
+    /// Time-integration scheme (default: gear).
+    pub integrator: Integrator,
+    /// Time step, s; 0 = the safe default from the stability bound (default: 0).
+    pub dt: f64,
+    /// Safety factor of the automatic time step: dt = dt_factor * min sqrt(m / k)
+    /// over polygons, with k the sum of the stiffnesses acting on it (default: 0.1).
+    pub dt_factor: f64,
+    /// Accept a `dt` above the stability bound (default: false).
+    pub force: bool,
+    /// The run stops once no beam has broken for this long, s; 0 = 6 R / c with
+    /// c = sqrt(E_b / rho) (default: 0).
+    pub quiet_window: f64,
+    /// Hard limit of simulated time, s; 0 = 60 R / c (default: 0).
+    pub max_time: f64,
+    /// Steps between two time-series samples (default: 50).
+    pub series_every: u32,
+}
+
+impl Default for Params {
+    fn default() -> Self {
+        Params {
+            radius: 30.0,
+            v0: 250.0,
+            theta: 90.0,
+            seed: 1,
+            polygon_size: 1.0,
+            disorder: 0.8,
+            min_cell_fraction: 0.1,
+            circle_segments: 128,
+            density: 5.0,
+            young_modulus: 1e10,
+            beam_modulus: 1e10,
+            plate_modulus: 1e11,
+            eps_th: 0.006,
+            theta_th: 3.0,
+            tension_only: true,
+            breaking: true,
+            friction: 0.3,
+            tangential_ratio: 0.25,
+            contact_damping: 2e4,
+            plate_damping: 6e4,
+            beam_damping: 0.0,
+            integrator: Integrator::Gear,
+            dt: 0.0,
+            dt_factor: 0.1,
+            force: false,
+            quiet_window: 0.0,
+            max_time: 0.0,
+            series_every: 50,
+        }
+    }
+}
+
+/// Keys that describe the impact (set by a campaign's `[sweep]`, not its `[model]`).
+pub const IMPACT_KEYS: [&str; 4] = ["radius", "v0", "theta", "seed"];
+
+impl Params {
+    /// Every parameter key, in declaration order.
+    pub fn keys() -> Vec<String> {
+        match serde_json::to_value(Params::default()) {
+            Ok(Value::Object(m)) => m.keys().cloned().collect(),
+            _ => Vec::new(),
+        }
+    }
+
+    /// The parameters as a JSON object (keys in declaration order).
+    pub fn to_json(&self) -> Map<String, Value> {
+        match serde_json::to_value(self) {
+            Ok(Value::Object(m)) => m,
+            _ => Map::new(),
+        }
+    }
+
+    /// Sets one parameter from its textual value (as given to `--set KEY=VALUE`).
+    /// The value is parsed according to the type of the key.
+    pub fn set(&mut self, key: &str, value: &str) -> Result<(), SimError> {
+        let current = self.to_json();
+        let old = current
+            .get(key)
+            .ok_or_else(|| SimError::UnknownKey(key.to_string()))?;
+        let bad = |why: &str| SimError::InvalidParam {
+            key: key.to_string(),
+            reason: format!("{value:?} {why}"),
+        };
+        let v = match old {
+            Value::Bool(_) => match value {
+                "true" | "1" | "yes" => Value::Bool(true),
+                "false" | "0" | "no" => Value::Bool(false),
+                _ => return Err(bad("is not a boolean (true or false)")),
+            },
+            Value::Number(n) if n.is_u64() => value
+                .parse::<u64>()
+                .map(Value::from)
+                .map_err(|_| bad("is not a non-negative integer"))?,
+            Value::Number(_) => {
+                let x: f64 = value.parse().map_err(|_| bad("is not a number"))?;
+                if !x.is_finite() {
+                    return Err(bad("is not a finite number"));
+                }
+                Value::from(x)
+            }
+            _ => Value::String(value.to_string()),
+        };
+        let mut one = Map::new();
+        one.insert(key.to_string(), v);
+        self.apply(&one)
+    }
+
+    /// Applies a set of overrides given as a JSON object (as from a campaign's
+    /// `[model]` table); unknown keys and wrong types are errors naming the key.
+    pub fn apply(&mut self, overrides: &Map<String, Value>) -> Result<(), SimError> {
+        let mut all = self.to_json();
+        for (k, v) in overrides {
+            let old = all
+                .get(k)
+                .ok_or_else(|| SimError::UnknownKey(k.clone()))?;
+            let v = match (old, v) {
+                // An integer given where a float is expected is fine.
+                (Value::Number(o), Value::Number(n)) if o.is_f64() => {
+                    Value::from(n.as_f64().unwrap_or(f64::NAN))
+                }
+                _ => v.clone(),
+            };
+            // Check this one key's type on its own, so the error names it.
+            let mut probe = self.to_json();
+            probe.insert(k.clone(), v.clone());
+            if let Err(e) = serde_json::from_value::<Params>(Value::Object(probe)) {
+                return Err(SimError::InvalidParam {
+                    key: k.clone(),
+                    reason: format!("{v} has the wrong type ({e})"),
+                });
+            }
+            all.insert(k.clone(), v);
+        }
+        let new: Params = serde_json::from_value(Value::Object(all)).map_err(|e| {
+            SimError::InvalidParam {
+                key: "?".into(),
+                reason: e.to_string(),
+            }
+        })?;
+        *self = new;
+        Ok(())
+    }
+
+    /// Checks every value against its allowed range.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let err = |key: &str, reason: String| {
+            Err(SimError::InvalidParam {
+                key: key.to_string(),
+                reason,
+            })
+        };
+        let positive = [
+            ("radius", self.radius),
+            ("v0", self.v0),
+            ("polygon_size", self.polygon_size),
+            ("disorder", self.disorder),
+            ("density", self.density),
+            ("young_modulus", self.young_modulus),
+            ("beam_modulus", self.beam_modulus),
+            ("plate_modulus", self.plate_modulus),
+            ("eps_th", self.eps_th),
+            ("theta_th", self.theta_th),
+            ("dt_factor", self.dt_factor),
+        ];
+        for (k, x) in positive {
+            if !(x.is_finite() && x > 0.0) {
+                return err(k, format!("must be a positive number, got {x}"));
+            }
+        }
+        let non_negative = [
+            ("min_cell_fraction", self.min_cell_fraction),
+            ("friction", self.friction),
+            ("tangential_ratio", self.tangential_ratio),
+            ("contact_damping", self.contact_damping),
+            ("plate_damping", self.plate_damping),
+            ("beam_damping", self.beam_damping),
+            ("dt", self.dt),
+            ("quiet_window", self.quiet_window),
+            ("max_time", self.max_time),
+        ];
+        for (k, x) in non_negative {
+            if !(x.is_finite() && x >= 0.0) {
+                return err(k, format!("must be zero or positive, got {x}"));
+            }
+        }
+        if !(self.theta > 0.0 && self.theta <= 90.0) {
+            return err(
+                "theta",
+                format!("must be in (0, 90] degrees, got {}", self.theta),
+            );
+        }
+        if self.disorder > 1.0 {
+            return err(
+                "disorder",
+                format!("must be in (0, 1], got {}", self.disorder),
+            );
+        }
+        if self.min_cell_fraction >= 1.0 {
+            return err(
+                "min_cell_fraction",
+                format!("must be below 1, got {}", self.min_cell_fraction),
+            );
+        }
+        if self.circle_segments < 16 {
+            return err(
+                "circle_segments",
+                format!("must be at least 16, got {}", self.circle_segments),
+            );
+        }
+        if self.series_every == 0 {
+            return err("series_every", "must be at least 1".into());
+        }
+        if self.radius < 2.0 * self.polygon_size {
+            return err(
+                "radius",
+                format!(
+                    "must be at least twice polygon_size ({} cm), got {}",
+                    2.0 * self.polygon_size,
+                    self.radius
+                ),
+            );
+        }
+        Ok(())
+    }
+
+    /// Speed of sound of the beams, c = sqrt(E_b / rho), cm/s.
+    pub fn sound_speed(&self) -> f64 {
+        (self.beam_modulus / self.density).sqrt()
+    }
+
+    /// Normal component of the impact velocity, v_n = v0 sin(theta), cm/s.
+    pub fn vn(&self) -> f64 {
+        self.v0 * self.theta.to_radians().sin()
+    }
+
+    /// The quiet window in effect, s (6 R / c unless set).
+    pub fn quiet_window_s(&self) -> f64 {
+        if self.quiet_window > 0.0 {
+            self.quiet_window
+        } else {
+            6.0 * self.radius / self.sound_speed()
+        }
+    }
+
+    /// The limit of simulated time in effect, s (60 R / c unless set).
+    pub fn max_time_s(&self) -> f64 {
+        if self.max_time > 0.0 {
+            self.max_time
+        } else {
+            60.0 * self.radius / self.sound_speed()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn set_parses_by_type() {
+        let mut p = Params::default();
+        p.set("eps_th", "0.01").unwrap();
+        p.set("seed", "7").unwrap();
+        p.set("tension_only", "false").unwrap();
+        p.set("integrator", "verlet").unwrap();
+        assert_eq!(p.eps_th, 0.01);
+        assert_eq!(p.seed, 7);
+        assert!(!p.tension_only);
+        assert_eq!(p.integrator, Integrator::Verlet);
+    }
+
+    #[test]
+    fn set_rejects_unknown_and_bad_values() {
+        let mut p = Params::default();
+        assert!(matches!(p.set("nope", "1"), Err(SimError::UnknownKey(_))));
+        let e = p.set("eps_th", "abc").unwrap_err().to_string();
+        assert!(e.contains("eps_th"), "{e}");
+        let e = p.set("integrator", "rk4").unwrap_err().to_string();
+        assert!(e.contains("integrator"), "{e}");
+        assert_eq!(p, Params::default(), "a failed set changes nothing");
+    }
+
+    #[test]
+    fn validate_ranges() {
+        let mut p = Params::default();
+        p.validate().unwrap();
+        p.theta = 0.0;
+        assert!(p.validate().unwrap_err().to_string().contains("theta"));
+        p.theta = 90.0;
+        p.radius = -1.0;
+        assert!(p.validate().unwrap_err().to_string().contains("radius"));
+    }
+
+    #[test]
+    fn keys_cover_impact_keys() {
+        let keys = Params::keys();
+        for k in IMPACT_KEYS {
+            assert!(keys.iter().any(|x| x == k));
+        }
+        assert_eq!(keys.len(), Params::default().to_json().len());
+    }
+}

@@ -1,0 +1,1 @@
+//! The SQLite result store: open, pragmas, migrations, claiming jobs, writing results.
