@@ -1,10 +1,143 @@
-//! `shatter simulate` (being built).
+//! `shatter simulate`: one run, its observables to stdout (JSON or a short summary),
+//! and optionally pictures of the crack pattern and of the deformed disc.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context};
+
+use crate::report::pictures;
+use crate::sim::{self, Params, RunOptions};
 
 /// Arguments of `shatter simulate`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// Disc radius R, cm [default: 30].
+    #[arg(long, allow_negative_numbers = true)]
+    radius: Option<f64>,
+    /// Impact speed v0, cm/s [default: 250].
+    #[arg(long, allow_negative_numbers = true)]
+    v0: Option<f64>,
+    /// Impact angle to the horizontal, degrees, in (0, 90] [default: 90].
+    #[arg(long, allow_negative_numbers = true)]
+    theta: Option<f64>,
+    /// Seed of the random lattice [default: 1].
+    #[arg(long)]
+    seed: Option<u64>,
+    /// Set any parameter, e.g. `--set eps_th=0.004` (repeatable).
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    set: Vec<String>,
+    /// Accept a time step above the stability bound.
+    #[arg(long)]
+    force: bool,
+    /// Print one JSON object with every observable.
+    #[arg(long)]
+    json: bool,
+    /// Draw the disc reassembled (fragments coloured, cracks drawn) into this SVG.
+    #[arg(long, value_name = "FILE.svg")]
+    picture: Option<PathBuf>,
+    /// Times, s, at which to draw the deformed disc (needs --picture-dir).
+    #[arg(long, value_delimiter = ',', value_name = "T1,T2,...")]
+    snapshots: Vec<f64>,
+    /// Folder for the snapshot pictures.
+    #[arg(long, value_name = "DIR")]
+    picture_dir: Option<PathBuf>,
+}
+
+/// Resolves the parameters of a `simulate` command line.
+fn resolve(args: &Args) -> anyhow::Result<Params> {
+    let mut p = Params::default();
+    for kv in &args.set {
+        let Some((k, v)) = kv.split_once('=') else {
+            bail!("--set {kv:?}: expected KEY=VALUE");
+        };
+        p.set(k.trim(), v.trim())
+            .with_context(|| format!("--set {kv}"))?;
+    }
+    if let Some(r) = args.radius {
+        p.radius = r;
+    }
+    if let Some(v) = args.v0 {
+        p.v0 = v;
+    }
+    if let Some(t) = args.theta {
+        p.theta = t;
+    }
+    if let Some(s) = args.seed {
+        p.seed = s;
+    }
+    if args.force {
+        p.force = true;
+    }
+    p.validate()?;
+    Ok(p)
+}
 
 /// Runs `shatter simulate`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`shatter simulate` is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let params = resolve(&args)?;
+    if !args.snapshots.is_empty() && args.picture_dir.is_none() {
+        bail!("--snapshots needs --picture-dir DIR");
+    }
+    if let Some(t) = args
+        .snapshots
+        .iter()
+        .find(|t| !(t.is_finite() && **t >= 0.0))
+    {
+        bail!("--snapshots: {t} is not a time >= 0 s");
+    }
+    let opts = RunOptions {
+        snapshots: args.snapshots.clone(),
+    };
+    let result = sim::simulate(&params, &opts)?;
+    if let Some(path) = &args.picture {
+        let disc = sim::Disc::build(&params)?;
+        let svg = pictures::reassembled(&disc, &result.polygon_fragment, &result.breaks);
+        std::fs::write(path, svg).with_context(|| format!("writing {}", path.display()))?;
+    }
+    if let Some(dir) = &args.picture_dir {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        let disc = sim::Disc::build(&params)?;
+        for s in &result.snapshots {
+            let path = dir.join(format!("snapshot-{:.6}.svg", s.t));
+            let svg = pictures::snapshot(&disc, s);
+            std::fs::write(&path, svg).with_context(|| format!("writing {}", path.display()))?;
+        }
+    }
+    if args.json {
+        println!("{}", serde_json::to_string(&result)?);
+    } else {
+        let r = &result;
+        println!(
+            "R = {} cm, v0 = {} cm/s, theta = {} deg, seed = {}",
+            params.radius, params.v0, params.theta, params.seed
+        );
+        println!(
+            "{} polygons, {} beams; {} broken (d = {:.4})",
+            r.n_polygons, r.n_beams, r.n_broken, r.damage_ratio
+        );
+        println!(
+            "{} fragments; m_max/m_tot = {:.4}, m_2nd/m_tot = {:.4}, M2/M1 = {:.4} g",
+            r.n_fragments,
+            r.m_max / r.m_total,
+            r.m_2nd / r.m_total,
+            r.m_avg
+        );
+        println!(
+            "E0 = {:.4e} erg, E_k final / E0 = {:.4}; plate force max {:.4e} dyn at t = {:.4e} s",
+            r.e0,
+            r.e_kinetic_final / r.e0,
+            r.plate_force_max,
+            r.t_plate_force_max
+        );
+        println!(
+            "{} steps of dt = {:.3e} s to t = {:.4e} s ({}); {:.2} s wall, {:.3e} polygon-steps/s",
+            r.steps,
+            r.dt,
+            r.t_end,
+            r.stop_reason.as_str(),
+            r.wall_seconds,
+            r.polygon_steps_per_second
+        );
+    }
+    Ok(())
 }

@@ -4,12 +4,17 @@
 //! Entry points: [`simulate`] runs one impact and returns its observables;
 //! [`Disc::build`] makes the initial geometry alone (for pictures).
 
+mod beam;
 mod clip;
+mod contact;
 mod disc;
 mod error;
 mod fragments;
+mod integrator;
+mod neighbors;
 mod observe;
 mod params;
+mod world;
 
 pub use clip::{clip_convex, polygon_area_centroid, ClipOutput};
 pub use disc::{Beam, Disc, Polygon};
@@ -17,12 +22,7 @@ pub use error::SimError;
 pub use fragments::label_fragments;
 pub use observe::{Break, Fragment, RunOptions, RunResult, Sample, Snapshot, StopReason};
 pub use params::{Integrator, Params, IMPACT_KEYS, MODEL_VERSION};
+pub use world::{simulate, World};
 
 /// 2D vector of f64 (cm, cm/s, dyn, ...).
 pub type Vec2 = nalgebra::Vector2<f64>;
-
-/// Runs one impact (being built: the dynamics land next).
-pub fn simulate(params: &Params, _opts: &RunOptions) -> Result<RunResult, SimError> {
-    params.validate()?;
-    Err(SimError::Geometry("the dynamics are not built yet".into()))
-}

@@ -79,8 +79,10 @@ pub struct Params {
     pub integrator: Integrator,
     /// Time step, s; 0 = the safe default from the stability bound (default: 0).
     pub dt: f64,
-    /// Safety factor of the automatic time step: dt = dt_factor * min sqrt(m / k)
-    /// over polygons, with k the sum of the stiffnesses acting on it (default: 0.1).
+    /// Safety factor of the automatic time step: dt = dt_factor / omega_max, with
+    /// omega_max the largest polygon frequency sqrt(k / m) (k: the sum of the
+    /// stiffnesses acting on it) or its rotational analogue (default: 0.15; Gear's
+    /// corrector is stable to about 0.45).
     pub dt_factor: f64,
     /// Accept a `dt` above the stability bound (default: false).
     pub force: bool,
@@ -119,7 +121,7 @@ impl Default for Params {
             beam_damping: 0.0,
             integrator: Integrator::Gear,
             dt: 0.0,
-            dt_factor: 0.1,
+            dt_factor: 0.15,
             force: false,
             quiet_window: 0.0,
             max_time: 0.0,
@@ -188,9 +190,7 @@ impl Params {
     pub fn apply(&mut self, overrides: &Map<String, Value>) -> Result<(), SimError> {
         let mut all = self.to_json();
         for (k, v) in overrides {
-            let old = all
-                .get(k)
-                .ok_or_else(|| SimError::UnknownKey(k.clone()))?;
+            let old = all.get(k).ok_or_else(|| SimError::UnknownKey(k.clone()))?;
             let v = match (old, v) {
                 // An integer given where a float is expected is fine.
                 (Value::Number(o), Value::Number(n)) if o.is_f64() => {
@@ -209,12 +209,11 @@ impl Params {
             }
             all.insert(k.clone(), v);
         }
-        let new: Params = serde_json::from_value(Value::Object(all)).map_err(|e| {
-            SimError::InvalidParam {
+        let new: Params =
+            serde_json::from_value(Value::Object(all)).map_err(|e| SimError::InvalidParam {
                 key: "?".into(),
                 reason: e.to_string(),
-            }
-        })?;
+            })?;
         *self = new;
         Ok(())
     }

@@ -1,0 +1,200 @@
+//! The co-rotational Euler-Bernoulli beam between the centres of mass of two bonded
+//! polygons, and its breaking rule (MODEL.md section 2, "Beams" and "Breaking").
+//!
+//! With the chord `d = x_j - x_i`, `l = |d|`, `e_t = d / l`, `e_n` = `e_t` turned by
+//! +90 degrees, the chord rotation `dphi` since the start and the body rotations
+//! `psi`: `eps = (l - l0) / l0`, `theta_i = psi_i - dphi`, `theta_j = psi_j - dphi`
+//! (wrapped to (-pi, pi]). The force on i is `E_b w eps e_t - 6 E_b I / (l0 l)
+//! (theta_i + theta_j) e_n` (opposite on j) and the torques are
+//! `-(E_b I / l0)(4 theta_i + 2 theta_j)`, `-(E_b I / l0)(2 theta_i + 4 theta_j)`.
+//! These are minus the gradient of the elastic energy
+//! `E_b w l0 eps^2 / 2 + (E_b I / l0)(2 theta_i^2 + 2 theta_i theta_j + 2 theta_j^2)`;
+//! the transverse force uses `l0 l` where MODEL.md writes `l0^2` (equal to first
+//! order) so that the forces are exactly conservative and the total angular momentum
+//! is exactly conserved.
+
+use super::Vec2;
+
+/// Deformation and load of one beam.
+#[derive(Debug, Clone, Copy)]
+pub struct BeamLoad {
+    /// Axial strain.
+    pub eps: f64,
+    /// End rotation at i relative to the chord, rad.
+    pub theta_i: f64,
+    /// End rotation at j relative to the chord, rad.
+    pub theta_j: f64,
+    /// Force on i, dyn (the force on j is its opposite).
+    pub force_i: Vec2,
+    /// Torque on i, dyn cm.
+    pub torque_i: f64,
+    /// Torque on j, dyn cm.
+    pub torque_j: f64,
+    /// Unit vector along the chord, from i to j.
+    pub e_t: Vec2,
+}
+
+/// Wraps an angle to (-pi, pi].
+#[inline(always)]
+pub fn wrap(a: f64) -> f64 {
+    use std::f64::consts::PI;
+    if a > -PI && a <= PI {
+        a
+    } else {
+        a - 2.0 * PI * ((a + PI) / (2.0 * PI)).floor()
+    }
+}
+
+/// Evaluates one beam. `d` = x_j - x_i, cm; `dir0` = initial unit chord; `psi_i`,
+/// `psi_j` = body rotations since the start, rad; `l0` rest length, cm; `width` w,
+/// cm; `inertia` I = w^3/12, cm^4; `modulus` E_b, dyn/cm^2.
+#[inline(always)]
+pub fn beam_load(
+    d: Vec2,
+    dir0: Vec2,
+    psi_i: f64,
+    psi_j: f64,
+    l0: f64,
+    width: f64,
+    inertia: f64,
+    modulus: f64,
+) -> BeamLoad {
+    let l = d.norm();
+    let e_t = d / l;
+    let e_n = Vec2::new(-e_t.y, e_t.x);
+    let dphi = (dir0.x * e_t.y - dir0.y * e_t.x).atan2(dir0.dot(&e_t));
+    let theta_i = wrap(psi_i - dphi);
+    let theta_j = wrap(psi_j - dphi);
+    let eps = (l - l0) / l0;
+    let k_bend = modulus * inertia / l0;
+    let axial = modulus * width * eps;
+    let shear = 6.0 * k_bend / l * (theta_i + theta_j);
+    BeamLoad {
+        eps,
+        theta_i,
+        theta_j,
+        force_i: e_t * axial - e_n * shear,
+        torque_i: -k_bend * (4.0 * theta_i + 2.0 * theta_j),
+        torque_j: -k_bend * (2.0 * theta_i + 4.0 * theta_j),
+        e_t,
+    }
+}
+
+/// Elastic energy stored in a beam, erg (per cm of thickness).
+pub fn beam_energy(load: &BeamLoad, l0: f64, width: f64, inertia: f64, modulus: f64) -> f64 {
+    let (a, b) = (load.theta_i, load.theta_j);
+    0.5 * modulus * width * l0 * load.eps * load.eps
+        + modulus * inertia / l0 * (2.0 * a * a + 2.0 * a * b + 2.0 * b * b)
+}
+
+/// The breaking criterion `(eps/eps_th)^2 + max(|theta_i|, |theta_j|)/theta_th`; the
+/// beam breaks when it reaches 1. With `tension_only`, compression does not count.
+#[inline(always)]
+pub fn break_measure(load: &BeamLoad, eps_th: f64, theta_th_rad: f64, tension_only: bool) -> f64 {
+    let eps = if tension_only {
+        load.eps.max(0.0)
+    } else {
+        load.eps
+    };
+    let r = eps / eps_th;
+    r * r + load.theta_i.abs().max(load.theta_j.abs()) / theta_th_rad
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const E: f64 = 1e10;
+    const W: f64 = 0.8;
+
+    fn load(d: Vec2, pi: f64, pj: f64) -> BeamLoad {
+        beam_load(d, Vec2::new(1.0, 0.0), pi, pj, 1.0, W, W * W * W / 12.0, E)
+    }
+
+    #[test]
+    fn axial_stretch_gives_hooke_force() {
+        let b = load(Vec2::new(1.001, 0.0), 0.0, 0.0);
+        assert!((b.eps - 0.001).abs() < 1e-12);
+        // Force on i pulls it towards j: +E w eps along x.
+        assert!((b.force_i.x - E * W * 0.001).abs() < 1e-3);
+        assert!(b.force_i.y.abs() < 1e-9 && b.torque_i.abs() < 1e-9);
+    }
+
+    #[test]
+    fn end_rotation_gives_euler_bernoulli_moments() {
+        let th = 1e-3;
+        let b = load(Vec2::new(1.0, 0.0), th, 0.0);
+        let ei = E * W * W * W / 12.0;
+        // Cantilever-type end moments 4EI/l theta and 2EI/l theta, shear 6EI/l^2 theta.
+        assert!((b.torque_i + 4.0 * ei * th).abs() < 1e-6 * ei);
+        assert!((b.torque_j + 2.0 * ei * th).abs() < 1e-6 * ei);
+        assert!((b.force_i.y + 6.0 * ei * th).abs() < 1e-6 * ei);
+    }
+
+    #[test]
+    fn transverse_offset_is_a_chord_rotation() {
+        // Moving j up by delta rotates the chord by ~delta/l: theta_i = theta_j = -delta.
+        let delta = 1e-4;
+        let b = load(Vec2::new(1.0, delta), 0.0, 0.0);
+        assert!((b.theta_i + delta).abs() < 1e-10);
+        assert!((b.theta_j + delta).abs() < 1e-10);
+        // The shear force on j (= -force_i) points down, restoring.
+        assert!(-b.force_i.y < 0.0);
+    }
+
+    #[test]
+    fn forces_are_minus_energy_gradient_and_conserve_angular_momentum() {
+        let (l0, inertia) = (1.0, W * W * W / 12.0);
+        let xi = Vec2::new(0.1, -0.2);
+        let xj = Vec2::new(1.05, 0.3);
+        let dir0 = Vec2::new(0.8, 0.6);
+        let (pi, pj) = (0.01, -0.02);
+        let f = |xi: Vec2, xj: Vec2, pi: f64, pj: f64| {
+            let b = beam_load(xj - xi, dir0, pi, pj, l0, W, inertia, E);
+            beam_energy(&b, l0, W, inertia, E)
+        };
+        let b = beam_load(xj - xi, dir0, pi, pj, l0, W, inertia, E);
+        let h = 1e-7;
+        let gx = (f(xi + Vec2::new(h, 0.0), xj, pi, pj) - f(xi - Vec2::new(h, 0.0), xj, pi, pj))
+            / (2.0 * h);
+        let gy = (f(xi + Vec2::new(0.0, h), xj, pi, pj) - f(xi - Vec2::new(0.0, h), xj, pi, pj))
+            / (2.0 * h);
+        let gpi = (f(xi, xj, pi + h, pj) - f(xi, xj, pi - h, pj)) / (2.0 * h);
+        let gpj = (f(xi, xj, pi, pj + h) - f(xi, xj, pi, pj - h)) / (2.0 * h);
+        let scale = b.force_i.norm().max(1.0);
+        assert!(
+            (b.force_i.x + gx).abs() < 1e-4 * scale,
+            "{} {}",
+            b.force_i.x,
+            -gx
+        );
+        assert!((b.force_i.y + gy).abs() < 1e-4 * scale);
+        assert!((b.torque_i + gpi).abs() < 1e-4 * b.torque_i.abs().max(1.0));
+        assert!((b.torque_j + gpj).abs() < 1e-4 * b.torque_j.abs().max(1.0));
+        // Total torque about the origin: x_i x F_i + x_j x F_j + T_i + T_j = 0.
+        let fj = -b.force_i;
+        let cross = |a: Vec2, c: Vec2| a.x * c.y - a.y * c.x;
+        let total = cross(xi, b.force_i) + cross(xj, fj) + b.torque_i + b.torque_j;
+        assert!(total.abs() < 1e-9 * b.torque_i.abs().max(scale), "{total}");
+    }
+
+    #[test]
+    fn breaking_rule() {
+        let b = load(Vec2::new(1.004, 0.0), 0.0, 0.0);
+        let th = 3f64.to_radians();
+        assert!((break_measure(&b, 0.004, th, true) - 1.0).abs() < 1e-9);
+        let c = load(Vec2::new(0.996, 0.0), 0.0, 0.0);
+        assert_eq!(break_measure(&c, 0.004, th, true), 0.0);
+        assert!((break_measure(&c, 0.004, th, false) - 1.0).abs() < 1e-9);
+        let r = load(Vec2::new(1.0, 0.0), 0.5 * th, 0.0);
+        assert!((break_measure(&r, 0.004, th, true) - 0.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn wrap_range() {
+        use std::f64::consts::PI;
+        assert!((wrap(3.0 * PI) - PI).abs() < 1e-12);
+        assert!((wrap(-PI) - PI).abs() < 1e-12);
+        assert!((wrap(0.1 + 4.0 * PI) - 0.1).abs() < 1e-12);
+    }
+}

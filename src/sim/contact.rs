@@ -1,0 +1,270 @@
+//! Contact forces: polygon-polygon overlap (elastic normal force, normal damping,
+//! Cundall-Strack friction) and the frictionless plate (MODEL.md section 2).
+
+use super::clip::{below_plate, clip_convex, polygon_area_centroid, ClipOutput};
+use super::Vec2;
+
+/// Constants of the contact law, derived once from the parameters.
+#[derive(Debug, Clone, Copy)]
+pub struct ContactLaw {
+    /// Young's modulus E of the polygons, dyn/cm^2.
+    pub modulus: f64,
+    /// Normal damping rate, 1/s.
+    pub damping: f64,
+    /// Coulomb coefficient.
+    pub friction: f64,
+    /// Tangential spring, dyn/cm.
+    pub k_t: f64,
+    /// Time step, s.
+    pub dt: f64,
+}
+
+/// Rigid-body state of one polygon as the contact law needs it.
+#[derive(Debug, Clone, Copy)]
+pub struct Body<'a> {
+    /// Vertices in the world frame, counter-clockwise, cm.
+    pub verts: &'a [Vec2],
+    /// Centre of mass, cm.
+    pub x: Vec2,
+    /// Velocity, cm/s.
+    pub v: Vec2,
+    /// Angular velocity, rad/s.
+    pub omega: f64,
+    /// Mass, g.
+    pub mass: f64,
+    /// Radius of the circle of equal area, cm.
+    pub r_eq: f64,
+}
+
+/// Force of one contact.
+#[derive(Debug, Clone, Copy)]
+pub struct ContactForce {
+    /// Where it acts: the centroid of the overlap, cm.
+    pub point: Vec2,
+    /// Force on j (the force on i is its opposite), dyn.
+    pub force_j: Vec2,
+    /// Elastic energy estimate E A^2 / (2 L_c |S1 S2|), erg.
+    pub energy: f64,
+}
+
+#[inline(always)]
+fn perp(r: Vec2) -> Vec2 {
+    Vec2::new(-r.y, r.x)
+}
+
+/// Overlaps shallower than this, cm, along a separating direction count as touching
+/// without contact: bonded neighbours at rest share an edge, and rounding alone would
+/// make them overlap by ~1e-16 cm. (A force on such an overlap would be ~1e-9 of a
+/// typical contact force.)
+pub const TOUCH_TOLERANCE: f64 = 1e-9;
+
+/// Whether `axis` separates the convex polygons: every vertex of `a` projects at or
+/// below every vertex of `b` (within [`TOUCH_TOLERANCE`]).
+#[inline(always)]
+fn separated_along(a: &[Vec2], b: &[Vec2], axis: Vec2) -> bool {
+    let hi_a = a.iter().map(|v| axis.dot(v)).fold(f64::MIN, f64::max);
+    let lo_b = b.iter().map(|v| axis.dot(v)).fold(f64::MAX, f64::min);
+    hi_a <= lo_b + TOUCH_TOLERANCE
+}
+
+/// The edge normal (from a towards b) that separates the polygons by the widest gap,
+/// if any.
+fn separating_axis(a: &[Vec2], b: &[Vec2]) -> Option<Vec2> {
+    let mut best: Option<(f64, Vec2)> = None;
+    let mut consider = |gap: f64, n: Vec2| {
+        if gap >= -TOUCH_TOLERANCE && best.is_none_or(|(g, _)| gap > g) {
+            best = Some((gap, n));
+        }
+    };
+    for (p, q, sign) in [(a, b, 1.0), (b, a, -1.0)] {
+        let m = p.len();
+        for k in 0..m {
+            let e = p[if k + 1 == m { 0 } else { k + 1 }] - p[k];
+            let n = Vec2::new(e.y, -e.x) / e.norm();
+            let gap = q
+                .iter()
+                .map(|v| n.dot(&(v - p[k])))
+                .fold(f64::MAX, f64::min);
+            consider(gap, n * sign);
+        }
+    }
+    best.map(|(_, n)| n)
+}
+
+/// Contact of polygons i and j. `spring` is the tangential displacement history of
+/// this pair (updated; reset to 0 when they separate); `axis` is the pair's cached
+/// separating direction (tested first: a cheap exact rejection; updated);
+/// `friction_on` is false for a bonded pair (the beam carries shear). Returns None
+/// when they do not overlap.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub fn polygon_contact(
+    law: &ContactLaw,
+    a: &Body,
+    b: &Body,
+    spring: &mut f64,
+    axis: &mut Vec2,
+    friction_on: bool,
+    buf: &mut ClipOutput,
+    scratch: &mut ClipOutput,
+) -> Option<ContactForce> {
+    if separated_along(a.verts, b.verts, *axis) {
+        *spring = 0.0;
+        return None;
+    }
+    if !clip_convex(a.verts, b.verts, buf, scratch) {
+        *spring = 0.0;
+        if let Some(n) = separating_axis(a.verts, b.verts) {
+            *axis = n;
+        }
+        return None;
+    }
+    let (area, c) = polygon_area_centroid(buf.points());
+    if area <= 0.0 {
+        *spring = 0.0;
+        return None;
+    }
+    let d = b.x - a.x;
+    let (mut n, line) = match buf.contact_line() {
+        Some((s1, s2)) if (s2 - s1).norm_squared() > 1e-24 => {
+            let s = s2 - s1;
+            let len = s.norm();
+            (perp(s) / len, len)
+        }
+        _ => (d / d.norm(), (area).sqrt()),
+    };
+    if n.dot(&d) < 0.0 {
+        n = -n;
+    }
+    *axis = n;
+    let l_c = 2.0 / (1.0 / a.r_eq + 1.0 / b.r_eq);
+    let elastic = law.modulus * area / l_c;
+    let va = a.v + perp(c - a.x) * a.omega;
+    let vb = b.v + perp(c - b.x) * b.omega;
+    let vrel = vb - va;
+    let m_eff = a.mass * b.mass / (a.mass + b.mass);
+    let f_n = (elastic - law.damping * m_eff * vrel.dot(&n)).max(0.0);
+    let mut force = n * f_n;
+    if friction_on && law.friction > 0.0 {
+        let t = perp(n);
+        *spring += vrel.dot(&t) * law.dt;
+        let mut f_t = -law.k_t * *spring;
+        let cap = law.friction * f_n;
+        if f_t.abs() > cap {
+            f_t = cap.copysign(f_t);
+            *spring = -f_t / law.k_t;
+        }
+        force += t * f_t;
+    } else {
+        *spring = 0.0;
+    }
+    Some(ContactForce {
+        point: c,
+        force_j: force,
+        energy: law.modulus * area * area / (2.0 * l_c * line),
+    })
+}
+
+/// Plate contact of one polygon: vertical force, dyn, and its point of application,
+/// cm; `modulus` E_p, `damping` rate 1/s. Returns None when the polygon is above
+/// the plate.
+#[inline]
+pub fn plate_contact(body: &Body, modulus: f64, damping: f64) -> Option<(f64, Vec2, f64)> {
+    let (area, c) = below_plate(body.verts);
+    if area <= 0.0 {
+        return None;
+    }
+    let vy = body.v.y + body.omega * (c.x - body.x.x);
+    let elastic = modulus * area / body.r_eq;
+    let f = (elastic - damping * body.mass * vy).max(0.0);
+    Some((f, c, area))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn square(c: Vec2, s: f64) -> Vec<Vec2> {
+        let h = s / 2.0;
+        vec![
+            c + Vec2::new(-h, -h),
+            c + Vec2::new(h, -h),
+            c + Vec2::new(h, h),
+            c + Vec2::new(-h, h),
+        ]
+    }
+
+    fn body(verts: &[Vec2], x: Vec2, v: Vec2) -> Body<'_> {
+        Body {
+            verts,
+            x,
+            v,
+            omega: 0.0,
+            mass: 5.0,
+            r_eq: (1.0 / std::f64::consts::PI).sqrt(),
+        }
+    }
+
+    fn law() -> ContactLaw {
+        ContactLaw {
+            modulus: 1e10,
+            damping: 0.0,
+            friction: 0.3,
+            k_t: 2.5e9,
+            dt: 1e-7,
+        }
+    }
+
+    #[test]
+    fn pressed_squares_repel_along_the_normal() {
+        let (xa, xb) = (Vec2::new(0.0, 0.0), Vec2::new(0.99, 0.0));
+        let (va, vb) = (square(xa, 1.0), square(xb, 1.0));
+        let (a, b) = (body(&va, xa, Vec2::zeros()), body(&vb, xb, Vec2::zeros()));
+        let (mut o, mut s) = (ClipOutput::default(), ClipOutput::default());
+        let (mut spring, mut axis) = (0.0, Vec2::new(1.0, 0.0));
+        let f =
+            polygon_contact(&law(), &a, &b, &mut spring, &mut axis, true, &mut o, &mut s).unwrap();
+        let expected = 1e10 * 0.01 / a.r_eq;
+        assert!((f.force_j.x - expected).abs() < 1e-6 * expected);
+        assert!(f.force_j.y.abs() < 1e-6 * expected);
+        assert!((f.point - Vec2::new(0.495, 0.0)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn damping_never_attracts_and_friction_is_capped() {
+        let (xa, xb) = (Vec2::new(0.0, 0.0), Vec2::new(0.999, 0.0));
+        let (va, vb) = (square(xa, 1.0), square(xb, 1.0));
+        // b moves away fast and slides up.
+        let a = body(&va, xa, Vec2::zeros());
+        let b = body(&vb, xb, Vec2::new(1e4, 1e4));
+        let mut l = law();
+        l.damping = 1e5;
+        let (mut o, mut s) = (ClipOutput::default(), ClipOutput::default());
+        let (mut spring, mut axis) = (0.0, Vec2::new(1.0, 0.0));
+        let f = polygon_contact(&l, &a, &b, &mut spring, &mut axis, true, &mut o, &mut s).unwrap();
+        assert_eq!(f.force_j.x, 0.0);
+        assert_eq!(f.force_j.y, 0.0);
+        // Now no damping: friction opposes sliding and is capped by mu F_n.
+        l.damping = 0.0;
+        spring = 0.0;
+        for _ in 0..1000 {
+            let f =
+                polygon_contact(&l, &a, &b, &mut spring, &mut axis, true, &mut o, &mut s).unwrap();
+            assert!(f.force_j.y <= 0.0);
+            assert!(f.force_j.y.abs() <= 0.3 * f.force_j.x * (1.0 + 1e-12));
+        }
+    }
+
+    #[test]
+    fn plate_pushes_up_only() {
+        let x = Vec2::new(0.0, 0.4);
+        let v = square(x, 1.0);
+        let b = body(&v, x, Vec2::new(0.0, -100.0));
+        let (f, c, area) = plate_contact(&b, 1e11, 0.0).unwrap();
+        assert!((area - 0.1).abs() < 1e-12);
+        assert!((f - 1e11 * 0.1 / b.r_eq).abs() < 1e-3 * f);
+        assert!((c.y + 0.05).abs() < 1e-12);
+        let up = body(&v, x, Vec2::new(0.0, 1e9));
+        assert_eq!(plate_contact(&up, 1e11, 6e4).unwrap().0, 0.0);
+    }
+}

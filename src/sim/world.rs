@@ -1,0 +1,670 @@
+//! The state of one run and its time step: prediction, geometry update, beam, contact
+//! and plate forces, breaking, correction; and [`simulate`], which runs an impact from
+//! the initial state to the stop rule and collects the observables.
+//!
+//! The step loop allocates nothing (buffers are reused) and costs O(N): beams are a
+//! fixed list, contacts come from a Verlet list rebuilt in O(N) from a cell grid.
+
+use std::time::Instant;
+
+use super::beam::{beam_energy, beam_load, break_measure};
+use super::clip::ClipOutput;
+use super::contact::{plate_contact, polygon_contact, Body, ContactLaw};
+use super::disc::Disc;
+use super::fragments::{fragment_table, label_fragments};
+use super::integrator::{correct, predict, Dof};
+use super::neighbors::{NeighborList, NO_BEAM};
+use super::observe::{Break, RunOptions, RunResult, Sample, Snapshot, StopReason};
+use super::{Params, SimError, Vec2, MODEL_VERSION};
+
+/// Energies of the current state, erg.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Energies {
+    /// Kinetic energy, translation and rotation.
+    pub kinetic: f64,
+    /// Elastic energy of the intact beams.
+    pub beams: f64,
+    /// Elastic energy of the polygon-polygon overlaps (estimate).
+    pub contacts: f64,
+    /// Elastic energy of the plate overlaps (estimate).
+    pub plate: f64,
+    /// Energy lost with broken beams so far.
+    pub broken: f64,
+}
+
+/// One run in progress.
+#[derive(Debug)]
+pub struct World {
+    /// The parameters of the run.
+    pub params: Params,
+    /// The initial geometry.
+    pub disc: Disc,
+    /// Time step, s.
+    pub dt: f64,
+    /// Simulated time, s.
+    pub t: f64,
+    /// Steps done.
+    pub step: u64,
+    // Per polygon, static.
+    mass: Vec<f64>,
+    inertia: Vec<f64>,
+    r_eq: Vec<f64>,
+    r_bound: Vec<f64>,
+    vstart: Vec<u32>,
+    local: Vec<Vec2>,
+    // Per polygon, dynamic: scaled derivatives of x, y, psi.
+    gx: Vec<Dof>,
+    gy: Vec<Dof>,
+    gp: Vec<Dof>,
+    // Kinematics of the current (predicted) state.
+    pos: Vec<Vec2>,
+    vel: Vec<Vec2>,
+    psi: Vec<f64>,
+    omega: Vec<f64>,
+    verts: Vec<Vec2>,
+    // Accumulated loads.
+    force: Vec<Vec2>,
+    torque: Vec<f64>,
+    // Beams.
+    broken: Vec<bool>,
+    adj_start: Vec<u32>,
+    adj: Vec<(u32, u32)>,
+    // Contacts.
+    neighbors: NeighborList,
+    law: ContactLaw,
+    clip: Option<Box<(ClipOutput, ClipOutput)>>,
+    /// Beams broken so far, in order.
+    pub breaks: Vec<Break>,
+    /// Elastic energy lost with broken beams, erg.
+    pub e_broken: f64,
+    /// Total plate force of the last step, dyn.
+    pub plate_force: f64,
+    /// Whether any polygon touched the plate in the last step.
+    pub touching: bool,
+}
+
+/// The time-step bound of a disc: `dt_factor / omega_max`, with `omega_max` the
+/// largest of the per-polygon frequencies `sqrt(k / m)` (k: the sum of the axial,
+/// shear and contact stiffnesses of its beams and neighbours, plus the plate
+/// stiffness `E_p 2 r_bound / r_eq`) and `sqrt(k_rot / J)` (k_rot: the bending
+/// stiffnesses `4 E_b I / l0` of its beams). Gear's corrector is stable up to
+/// omega dt ~ 0.45; the default factor 0.15 stays well inside.
+pub fn stable_dt(disc: &Disc, p: &Params) -> f64 {
+    let n = disc.polygons.len();
+    let mut k = vec![0.0; n];
+    let mut kr = vec![0.0; n];
+    for b in &disc.beams {
+        let (ri, rj) = (
+            disc.polygons[b.i as usize].r_eq,
+            disc.polygons[b.j as usize].r_eq,
+        );
+        let l_c = 2.0 / (1.0 / ri + 1.0 / rj);
+        let kb = p.beam_modulus * b.width / b.l0
+            + 12.0 * p.beam_modulus * b.inertia / b.l0.powi(3)
+            + p.young_modulus * b.width / l_c;
+        let kbr = 4.0 * p.beam_modulus * b.inertia / b.l0;
+        for idx in [b.i as usize, b.j as usize] {
+            k[idx] += kb;
+            kr[idx] += kbr;
+        }
+    }
+    let mut omega_max: f64 = 0.0;
+    for (i, poly) in disc.polygons.iter().enumerate() {
+        let kp = p.plate_modulus * 2.0 * poly.r_bound / poly.r_eq;
+        omega_max = omega_max
+            .max(((k[i] + kp) / poly.mass).sqrt())
+            .max((kr[i] / poly.inertia).sqrt());
+    }
+    p.dt_factor / omega_max
+}
+
+impl World {
+    /// Builds the initial state: the disc at rest relative to itself, its lowest point a
+    /// hair above the plate, every polygon moving with `v0 (cos theta, -sin theta)`.
+    pub fn new(params: &Params) -> Result<World, SimError> {
+        params.validate()?;
+        let disc = Disc::build(params)?;
+        let bound = stable_dt(&disc, params);
+        let dt = if params.dt > 0.0 {
+            if params.dt > bound && !params.force {
+                return Err(SimError::TimeStepTooLarge {
+                    dt: params.dt,
+                    bound,
+                });
+            }
+            params.dt
+        } else {
+            bound
+        };
+        let n = disc.polygons.len();
+        let th = params.theta.to_radians();
+        let v0 = Vec2::new(params.v0 * th.cos(), -params.v0 * th.sin());
+        let mut vstart = Vec::with_capacity(n + 1);
+        let mut local = Vec::new();
+        vstart.push(0);
+        for p in &disc.polygons {
+            local.extend_from_slice(&p.local);
+            vstart.push(local.len() as u32);
+        }
+        let gx = disc
+            .polygons
+            .iter()
+            .map(|p| [p.center.x, v0.x * dt, 0.0, 0.0, 0.0, 0.0])
+            .collect();
+        let gy = disc
+            .polygons
+            .iter()
+            .map(|p| [p.center.y, v0.y * dt, 0.0, 0.0, 0.0, 0.0])
+            .collect();
+        // Adjacency (CSR): for each polygon its (neighbour, beam) sorted by neighbour.
+        let mut deg = vec![0u32; n + 1];
+        for b in &disc.beams {
+            deg[b.i as usize] += 1;
+            deg[b.j as usize] += 1;
+        }
+        let mut adj_start = vec![0u32; n + 1];
+        for i in 0..n {
+            adj_start[i + 1] = adj_start[i] + deg[i];
+        }
+        let mut fill = adj_start.clone();
+        let mut adj = vec![(0u32, 0u32); 2 * disc.beams.len()];
+        for (k, b) in disc.beams.iter().enumerate() {
+            adj[fill[b.i as usize] as usize] = (b.j, k as u32);
+            fill[b.i as usize] += 1;
+            adj[fill[b.j as usize] as usize] = (b.i, k as u32);
+            fill[b.j as usize] += 1;
+        }
+        for i in 0..n {
+            adj[adj_start[i] as usize..adj_start[i + 1] as usize].sort_unstable();
+        }
+        let law = ContactLaw {
+            modulus: params.young_modulus,
+            damping: params.contact_damping,
+            friction: params.friction,
+            k_t: params.tangential_ratio * params.young_modulus,
+            dt,
+        };
+        let mut w = World {
+            params: params.clone(),
+            dt,
+            t: 0.0,
+            step: 0,
+            mass: disc.polygons.iter().map(|p| p.mass).collect(),
+            inertia: disc.polygons.iter().map(|p| p.inertia).collect(),
+            r_eq: disc.polygons.iter().map(|p| p.r_eq).collect(),
+            r_bound: disc.polygons.iter().map(|p| p.r_bound).collect(),
+            vstart,
+            verts: vec![Vec2::zeros(); local.len()],
+            local,
+            gx,
+            gy,
+            gp: vec![[0.0; 6]; n],
+            pos: vec![Vec2::zeros(); n],
+            vel: vec![Vec2::zeros(); n],
+            psi: vec![0.0; n],
+            omega: vec![0.0; n],
+            force: vec![Vec2::zeros(); n],
+            torque: vec![0.0; n],
+            broken: vec![false; disc.beams.len()],
+            adj_start,
+            adj,
+            neighbors: NeighborList::new(0.1 * params.polygon_size),
+            law,
+            clip: Some(Box::default()),
+            breaks: Vec::new(),
+            e_broken: 0.0,
+            plate_force: 0.0,
+            touching: false,
+            disc,
+        };
+        w.update_kinematics();
+        Ok(w)
+    }
+
+    /// Number of polygons.
+    pub fn len(&self) -> usize {
+        self.mass.len()
+    }
+
+    /// Whether the disc is empty (never, for a built disc).
+    pub fn is_empty(&self) -> bool {
+        self.mass.is_empty()
+    }
+
+    /// Gives every polygon an extra velocity, cm/s, and angular velocity, rad/s (for
+    /// tests of free vibration).
+    pub fn perturb(&mut self, dv: &[Vec2], domega: &[f64]) {
+        for i in 0..self.len() {
+            self.gx[i][1] += dv[i].x * self.dt;
+            self.gy[i][1] += dv[i].y * self.dt;
+            self.gp[i][1] += domega[i] * self.dt;
+        }
+        self.update_kinematics();
+    }
+
+    /// Copies positions, velocities and world vertices out of the integrator state.
+    fn update_kinematics(&mut self) {
+        let inv_dt = 1.0 / self.dt;
+        for i in 0..self.len() {
+            let (x, y, p) = (&self.gx[i], &self.gy[i], &self.gp[i]);
+            let c = Vec2::new(x[0], y[0]);
+            self.pos[i] = c;
+            self.vel[i] = Vec2::new(x[1] * inv_dt, y[1] * inv_dt);
+            self.psi[i] = p[0];
+            self.omega[i] = p[1] * inv_dt;
+            let (s, co) = p[0].sin_cos();
+            let (a, b) = (self.vstart[i] as usize, self.vstart[i + 1] as usize);
+            for k in a..b {
+                let l = self.local[k];
+                self.verts[k] = c + Vec2::new(co * l.x - s * l.y, s * l.x + co * l.y);
+            }
+        }
+    }
+
+    fn body(&self, i: usize) -> Body<'_> {
+        Body {
+            verts: &self.verts[self.vstart[i] as usize..self.vstart[i + 1] as usize],
+            x: self.pos[i],
+            v: self.vel[i],
+            omega: self.omega[i],
+            mass: self.mass[i],
+            r_eq: self.r_eq[i],
+        }
+    }
+
+    fn beam_between(adj_start: &[u32], adj: &[(u32, u32)], i: u32, j: u32) -> u32 {
+        let s = &adj[adj_start[i as usize] as usize..adj_start[i as usize + 1] as usize];
+        s.iter()
+            .find(|&&(n, _)| n == j)
+            .map(|&(_, b)| b)
+            .unwrap_or(NO_BEAM)
+    }
+
+    /// Advances one time step.
+    pub fn step(&mut self) {
+        let scheme = self.params.integrator;
+        for i in 0..self.len() {
+            predict(scheme, &mut self.gx[i]);
+            predict(scheme, &mut self.gy[i]);
+            predict(scheme, &mut self.gp[i]);
+        }
+        self.update_kinematics();
+        if self.neighbors.needs_rebuild(&self.pos) {
+            let (s, a) = (&self.adj_start, &self.adj);
+            self.neighbors.rebuild(&self.pos, &self.r_bound, |i, j| {
+                Self::beam_between(s, a, i, j)
+            });
+        }
+        self.force.fill(Vec2::zeros());
+        self.torque.fill(0.0);
+        self.beam_forces();
+        self.contact_forces();
+        self.plate_forces();
+        let h = 0.5 * self.dt * self.dt;
+        for i in 0..self.len() {
+            let a = self.force[i] / self.mass[i];
+            correct(scheme, &mut self.gx[i], a.x, h);
+            correct(scheme, &mut self.gy[i], a.y, h);
+            correct(scheme, &mut self.gp[i], self.torque[i] / self.inertia[i], h);
+        }
+        self.step += 1;
+        self.t = self.step as f64 * self.dt;
+        self.update_kinematics();
+    }
+
+    fn beam_forces(&mut self) {
+        let p = &self.params;
+        let eb = p.beam_modulus;
+        let theta_th = p.theta_th.to_radians();
+        let gamma = p.beam_damping;
+        for (k, b) in self.disc.beams.iter().enumerate() {
+            if self.broken[k] {
+                continue;
+            }
+            let (i, j) = (b.i as usize, b.j as usize);
+            let load = beam_load(
+                self.pos[j] - self.pos[i],
+                b.dir0,
+                self.psi[i],
+                self.psi[j],
+                b.l0,
+                b.width,
+                b.inertia,
+                eb,
+            );
+            if p.breaking && break_measure(&load, p.eps_th, theta_th, p.tension_only) >= 1.0 {
+                self.broken[k] = true;
+                self.e_broken += beam_energy(&load, b.l0, b.width, b.inertia, eb);
+                self.breaks.push(Break {
+                    beam: k as u32,
+                    i: b.i,
+                    j: b.j,
+                    t: self.step as f64 * self.dt,
+                    step: self.step,
+                });
+                continue;
+            }
+            let mut f = load.force_i;
+            if gamma > 0.0 {
+                let m_eff = self.mass[i] * self.mass[j] / (self.mass[i] + self.mass[j]);
+                let rel = (self.vel[j] - self.vel[i]).dot(&load.e_t);
+                f += load.e_t * (gamma * m_eff * rel);
+            }
+            self.force[i] += f;
+            self.force[j] -= f;
+            self.torque[i] += load.torque_i;
+            self.torque[j] += load.torque_j;
+        }
+    }
+
+    fn contact_forces(&mut self) {
+        let cross = |a: Vec2, b: Vec2| a.x * b.y - a.y * b.x;
+        // The clip buffers leave `self` for the loop (moving a Box: no allocation).
+        let Some(mut clip) = self.clip.take() else {
+            return;
+        };
+        for k in 0..self.neighbors.pairs.len() {
+            let pair = self.neighbors.pairs[k];
+            let (i, j) = (pair.i as usize, pair.j as usize);
+            let reach = self.r_bound[i] + self.r_bound[j];
+            let (mut spring, mut axis) = (pair.spring, pair.axis);
+            if (self.pos[j] - self.pos[i]).norm_squared() >= reach * reach {
+                if spring != 0.0 {
+                    self.neighbors.pairs[k].spring = 0.0;
+                }
+                continue;
+            }
+            let bonded = pair.beam != NO_BEAM && !self.broken[pair.beam as usize];
+            let (a, b) = (self.body(i), self.body(j));
+            let hit = polygon_contact(
+                &self.law,
+                &a,
+                &b,
+                &mut spring,
+                &mut axis,
+                !bonded,
+                &mut clip.0,
+                &mut clip.1,
+            );
+            self.neighbors.pairs[k].spring = spring;
+            self.neighbors.pairs[k].axis = axis;
+            if let Some(c) = hit {
+                let f = c.force_j;
+                self.force[j] += f;
+                self.force[i] -= f;
+                self.torque[j] += cross(c.point - self.pos[j], f);
+                self.torque[i] -= cross(c.point - self.pos[i], f);
+            }
+        }
+        self.clip = Some(clip);
+    }
+
+    fn plate_forces(&mut self) {
+        let (ep, gp) = (self.params.plate_modulus, self.params.plate_damping);
+        let mut total = 0.0;
+        let mut touching = false;
+        for i in 0..self.len() {
+            if self.pos[i].y - self.r_bound[i] >= 0.0 {
+                continue;
+            }
+            if let Some((f, c, _)) = plate_contact(&self.body(i), ep, gp) {
+                touching = true;
+                self.force[i].y += f;
+                self.torque[i] += (c.x - self.pos[i].x) * f;
+                total += f;
+            }
+        }
+        self.plate_force = total;
+        self.touching = touching;
+    }
+
+    /// Kinetic energy of the current state, erg.
+    pub fn kinetic_energy(&self) -> f64 {
+        let mut e = 0.0;
+        for i in 0..self.len() {
+            e +=
+                self.mass[i] * self.vel[i].norm_squared() + self.inertia[i] * self.omega[i].powi(2);
+        }
+        0.5 * e
+    }
+
+    /// Total linear momentum, g cm/s.
+    pub fn momentum(&self) -> Vec2 {
+        self.vel
+            .iter()
+            .zip(&self.mass)
+            .map(|(v, m)| v * *m)
+            .fold(Vec2::zeros(), |a, b| a + b)
+    }
+
+    /// Total angular momentum about the origin, g cm^2/s.
+    pub fn angular_momentum(&self) -> f64 {
+        (0..self.len())
+            .map(|i| {
+                let (x, v) = (self.pos[i], self.vel[i]);
+                self.mass[i] * (x.x * v.y - x.y * v.x) + self.inertia[i] * self.omega[i]
+            })
+            .sum()
+    }
+
+    /// All energies of the current state (not used in the step loop).
+    pub fn energies(&mut self) -> Energies {
+        let eb = self.params.beam_modulus;
+        let mut e = Energies {
+            kinetic: self.kinetic_energy(),
+            broken: self.e_broken,
+            ..Default::default()
+        };
+        for (k, b) in self.disc.beams.iter().enumerate() {
+            if self.broken[k] {
+                continue;
+            }
+            let (i, j) = (b.i as usize, b.j as usize);
+            let load = beam_load(
+                self.pos[j] - self.pos[i],
+                b.dir0,
+                self.psi[i],
+                self.psi[j],
+                b.l0,
+                b.width,
+                b.inertia,
+                eb,
+            );
+            e.beams += beam_energy(&load, b.l0, b.width, b.inertia, eb);
+        }
+        let (mut ca, mut cb) = (ClipOutput::default(), ClipOutput::default());
+        for k in 0..self.neighbors.pairs.len() {
+            let pair = self.neighbors.pairs[k];
+            let (a, b) = (self.body(pair.i as usize), self.body(pair.j as usize));
+            let (mut spring, mut axis) = (pair.spring, pair.axis);
+            let law = ContactLaw {
+                damping: 0.0,
+                friction: 0.0,
+                ..self.law
+            };
+            if let Some(c) = polygon_contact(
+                &law,
+                &a,
+                &b,
+                &mut spring,
+                &mut axis,
+                false,
+                &mut ca,
+                &mut cb,
+            ) {
+                e.contacts += c.energy;
+            }
+        }
+        for i in 0..self.len() {
+            if let Some((_, _, area)) = plate_contact(&self.body(i), self.params.plate_modulus, 0.0)
+            {
+                let w = 2.0 * self.r_bound[i];
+                e.plate += self.params.plate_modulus * area * area / (2.0 * self.r_eq[i] * w);
+            }
+        }
+        e
+    }
+
+    /// Whether the state is finite.
+    pub fn is_finite(&self) -> bool {
+        self.pos.iter().all(|p| p.x.is_finite() && p.y.is_finite())
+            && self.vel.iter().all(|v| v.x.is_finite() && v.y.is_finite())
+            && self.omega.iter().all(|w| w.is_finite())
+    }
+
+    /// Which beams are broken.
+    pub fn broken(&self) -> &[bool] {
+        &self.broken
+    }
+
+    fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            t: self.t,
+            x: self.pos.iter().map(|p| p.x).collect(),
+            y: self.pos.iter().map(|p| p.y).collect(),
+            psi: self.psi.clone(),
+            broken: self.breaks.iter().map(|b| b.beam).collect(),
+        }
+    }
+}
+
+/// Runs one impact from the initial state until the stop rule (MODEL.md section 3)
+/// and returns its observables.
+pub fn simulate(params: &Params, opts: &RunOptions) -> Result<RunResult, SimError> {
+    let started = Instant::now();
+    let mut w = World::new(params)?;
+    let m_total: f64 = w.mass.iter().sum();
+    let e0 = 0.5 * m_total * params.v0 * params.v0;
+    let quiet = params.quiet_window_s();
+    let max_time = params.max_time_s();
+    let every = params.series_every as u64;
+    let mut series = Vec::new();
+    let mut snapshots = Vec::new();
+    let mut snap_times: Vec<f64> = opts.snapshots.clone();
+    snap_times.sort_by(f64::total_cmp);
+    let mut next_snap = 0;
+    let mut t_contact: Option<f64> = None;
+    let (mut f_max, mut t_f_max) = (0.0, 0.0);
+    let mut ek_mark = (0.0, w.kinetic_energy());
+    let sample = |w: &World| Sample {
+        t: w.t,
+        plate_force: w.plate_force,
+        e_kinetic: w.kinetic_energy(),
+        n_broken: w.breaks.len() as u32,
+    };
+    series.push(sample(&w));
+    let diverged = |w: &World, reason: String| SimError::Diverged {
+        step: w.step,
+        t: w.t,
+        reason,
+    };
+    let stop = loop {
+        w.step();
+        if w.plate_force > f_max {
+            f_max = w.plate_force;
+            t_f_max = w.t;
+        }
+        if t_contact.is_none() && w.touching {
+            t_contact = Some(w.t);
+            ek_mark = (w.t, w.kinetic_energy());
+        }
+        while next_snap < snap_times.len() && w.t >= snap_times[next_snap] {
+            snapshots.push(w.snapshot());
+            next_snap += 1;
+        }
+        if w.step % every == 0 {
+            let s = sample(&w);
+            if !s.e_kinetic.is_finite() || !w.is_finite() {
+                return Err(diverged(&w, "non-finite state".into()));
+            }
+            if s.e_kinetic > 1.5 * e0 {
+                return Err(diverged(
+                    &w,
+                    format!(
+                        "kinetic energy {:.3e} erg exceeds 1.5 E0 = {:.3e} erg",
+                        s.e_kinetic,
+                        1.5 * e0
+                    ),
+                ));
+            }
+            series.push(s);
+        }
+        if w.t >= max_time {
+            break StopReason::MaxTime;
+        }
+        let Some(tc) = t_contact else { continue };
+        let last_break = w.breaks.last().map_or(tc, |b| b.t.max(tc));
+        if w.t - last_break < quiet {
+            continue;
+        }
+        if !w.touching {
+            break StopReason::LeftPlate;
+        }
+        if w.t - ek_mark.0 >= 0.5 * quiet {
+            let ek = w.kinetic_energy();
+            if (ek - ek_mark.1).abs() < 0.01 * e0 {
+                break StopReason::Settled;
+            }
+            ek_mark = (w.t, ek);
+        }
+    };
+    if !w.is_finite() {
+        return Err(diverged(&w, "non-finite state".into()));
+    }
+    if series.last().is_none_or(|s| s.t < w.t) {
+        series.push(sample(&w));
+    }
+
+    // Observables.
+    let labels = label_fragments(&w.mass, &w.disc.beams, &w.broken);
+    let pos: Vec<[f64; 2]> = w.pos.iter().map(|p| [p.x, p.y]).collect();
+    let vel: Vec<[f64; 2]> = w.vel.iter().map(|v| [v.x, v.y]).collect();
+    let fragments = fragment_table(&labels, &w.mass, &pos, &vel);
+    let m_max = fragments.first().map_or(0.0, |f| f.mass);
+    let m_2nd = fragments.get(1).map_or(0.0, |f| f.mass);
+    let moment_1: f64 = fragments.iter().skip(1).map(|f| f.mass).sum();
+    let moment_2: f64 = fragments.iter().skip(1).map(|f| f.mass * f.mass).sum();
+    let n_beams = w.disc.beams.len() as u32;
+    let n_broken = w.breaks.len() as u32;
+    let wall = started.elapsed().as_secs_f64();
+    Ok(RunResult {
+        params: params.clone(),
+        model_version: MODEL_VERSION,
+        n_polygons: w.len() as u32,
+        n_beams,
+        n_broken,
+        damage_ratio: if n_beams > 0 {
+            n_broken as f64 / n_beams as f64
+        } else {
+            0.0
+        },
+        n_fragments: fragments.len() as u32,
+        m_total,
+        m_max,
+        m_2nd,
+        moment_1,
+        moment_2,
+        m_avg: if moment_1 > 0.0 {
+            moment_2 / moment_1
+        } else {
+            0.0
+        },
+        e0,
+        e_kinetic_final: w.kinetic_energy(),
+        e_broken: w.e_broken,
+        plate_force_max: f_max,
+        t_plate_force_max: t_f_max,
+        t_contact: t_contact.unwrap_or(0.0),
+        steps: w.step,
+        dt: w.dt,
+        t_end: w.t,
+        stop_reason: stop,
+        wall_seconds: wall,
+        polygon_steps_per_second: w.len() as f64 * w.step as f64 / wall.max(1e-9),
+        fragments,
+        series,
+        breaks: w.breaks.clone(),
+        polygon_fragment: labels,
+        snapshots,
+    })
+}
