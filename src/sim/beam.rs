@@ -13,7 +13,7 @@
 //! order) so that the forces are exactly conservative and the total angular momentum
 //! is exactly conserved.
 
-use super::Vec2;
+use super::{Beam, Vec2};
 
 /// Deformation and load of one beam.
 #[derive(Debug, Clone, Copy)]
@@ -41,24 +41,15 @@ pub fn wrap(a: f64) -> f64 {
     if a > -PI && a <= PI {
         a
     } else {
-        a - 2.0 * PI * ((a + PI) / (2.0 * PI)).floor()
+        a - 2.0 * PI * ((a - PI) / (2.0 * PI)).ceil()
     }
 }
 
-/// Evaluates one beam. `d` = x_j - x_i, cm; `dir0` = initial unit chord; `psi_i`,
-/// `psi_j` = body rotations since the start, rad; `l0` rest length, cm; `width` w,
-/// cm; `inertia` I = w^3/12, cm^4; `modulus` E_b, dyn/cm^2.
+/// Evaluates beam `b`. `d` = x_j - x_i, cm; `psi_i`, `psi_j` = body rotations since
+/// the start, rad; `modulus` E_b, dyn/cm^2.
 #[inline(always)]
-pub fn beam_load(
-    d: Vec2,
-    dir0: Vec2,
-    psi_i: f64,
-    psi_j: f64,
-    l0: f64,
-    width: f64,
-    inertia: f64,
-    modulus: f64,
-) -> BeamLoad {
+pub fn beam_load(b: &Beam, d: Vec2, psi_i: f64, psi_j: f64, modulus: f64) -> BeamLoad {
+    let (dir0, l0, width, inertia) = (b.dir0, b.l0, b.width, b.inertia);
     let l = d.norm();
     let e_t = d / l;
     let e_n = Vec2::new(-e_t.y, e_t.x);
@@ -80,11 +71,11 @@ pub fn beam_load(
     }
 }
 
-/// Elastic energy stored in a beam, erg (per cm of thickness).
-pub fn beam_energy(load: &BeamLoad, l0: f64, width: f64, inertia: f64, modulus: f64) -> f64 {
-    let (a, b) = (load.theta_i, load.theta_j);
-    0.5 * modulus * width * l0 * load.eps * load.eps
-        + modulus * inertia / l0 * (2.0 * a * a + 2.0 * a * b + 2.0 * b * b)
+/// Elastic energy stored in beam `b` under `load`, erg (per cm of thickness).
+pub fn beam_energy(b: &Beam, load: &BeamLoad, modulus: f64) -> f64 {
+    let (x, y) = (load.theta_i, load.theta_j);
+    0.5 * modulus * b.width * b.l0 * load.eps * load.eps
+        + modulus * b.inertia / b.l0 * (2.0 * x * x + 2.0 * x * y + 2.0 * y * y)
 }
 
 /// The breaking criterion `(eps/eps_th)^2 + max(|theta_i|, |theta_j|)/theta_th`; the
@@ -107,8 +98,20 @@ mod tests {
     const E: f64 = 1e10;
     const W: f64 = 0.8;
 
+    fn beam(dir0: Vec2, l0: f64) -> Beam {
+        Beam {
+            i: 0,
+            j: 1,
+            l0,
+            width: W,
+            inertia: W * W * W / 12.0,
+            dir0,
+            edge: [Vec2::zeros(); 2],
+        }
+    }
+
     fn load(d: Vec2, pi: f64, pj: f64) -> BeamLoad {
-        beam_load(d, Vec2::new(1.0, 0.0), pi, pj, 1.0, W, W * W * W / 12.0, E)
+        beam_load(&beam(Vec2::new(1.0, 0.0), 1.0), d, pi, pj, E)
     }
 
     #[test]
@@ -144,16 +147,15 @@ mod tests {
 
     #[test]
     fn forces_are_minus_energy_gradient_and_conserve_angular_momentum() {
-        let (l0, inertia) = (1.0, W * W * W / 12.0);
+        let bm = beam(Vec2::new(0.8, 0.6), 1.0);
         let xi = Vec2::new(0.1, -0.2);
         let xj = Vec2::new(1.05, 0.3);
-        let dir0 = Vec2::new(0.8, 0.6);
         let (pi, pj) = (0.01, -0.02);
         let f = |xi: Vec2, xj: Vec2, pi: f64, pj: f64| {
-            let b = beam_load(xj - xi, dir0, pi, pj, l0, W, inertia, E);
-            beam_energy(&b, l0, W, inertia, E)
+            let b = beam_load(&bm, xj - xi, pi, pj, E);
+            beam_energy(&bm, &b, E)
         };
-        let b = beam_load(xj - xi, dir0, pi, pj, l0, W, inertia, E);
+        let b = beam_load(&bm, xj - xi, pi, pj, E);
         let h = 1e-7;
         let gx = (f(xi + Vec2::new(h, 0.0), xj, pi, pj) - f(xi - Vec2::new(h, 0.0), xj, pi, pj))
             / (2.0 * h);

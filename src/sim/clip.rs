@@ -1,15 +1,16 @@
 //! Convex polygon clipping (Sutherland-Hodgman) and polygon area/centroid.
 //!
-//! The clip is used for polygon-polygon overlaps (contact forces), for cutting the
-//! disc out of the Voronoi tessellation and for the plate overlap. It works on fixed
-//! capacity buffers so that the step loop allocates nothing, and it tags the output
-//! vertices that are crossings of the two boundaries (the points S1, S2 of the
-//! contact line).
+//! Two ways to intersect convex polygons: [`overlap`] (area, centroid and contact
+//! line by Green's theorem over the boundary parts inside the other polygon, with no
+//! buffers: the contact force's hot path) and [`clip_convex`] (Sutherland-Hodgman,
+//! the intersection polygon itself with its boundary crossings tagged: cutting the
+//! disc out of the tessellation, and the test oracle of `overlap`). Plus the plate
+//! cut and polygon area, centroid and polar moment.
 
 use super::Vec2;
 
 /// Largest number of vertices an overlap polygon may have.
-pub const MAX_CLIP: usize = 96;
+pub const MAX_CLIP: usize = 64;
 
 /// The result of clipping one convex polygon by another.
 #[derive(Debug, Clone)]
@@ -22,6 +23,8 @@ pub struct ClipOutput {
     pub n: usize,
     // Scratch: whether the edge from each vertex to the next lies on the clip boundary.
     on_clip: [bool; MAX_CLIP],
+    // Scratch: signed distances of the vertices to the current clip edge.
+    dist: [f64; MAX_CLIP],
 }
 
 impl Default for ClipOutput {
@@ -31,6 +34,7 @@ impl Default for ClipOutput {
             crossing: [false; MAX_CLIP],
             n: 0,
             on_clip: [false; MAX_CLIP],
+            dist: [0.0; MAX_CLIP],
         }
     }
 }
@@ -104,7 +108,6 @@ pub fn clip_convex(
     src.on_clip[..n].fill(false);
     src.n = n;
     let m = clip.len();
-    let mut dist = [0.0f64; MAX_CLIP];
     let mut swapped = false;
     let mut ok = true;
     for k in 0..m {
@@ -116,7 +119,7 @@ pub fn clip_convex(
         let mut any_in = false;
         for v in 0..src.n {
             let s = cross(e, src.pts[v] - q0);
-            dist[v] = s;
+            src.dist[v] = s;
             if s < 0.0 {
                 any_out = true;
             } else {
@@ -134,7 +137,7 @@ pub fn clip_convex(
         let len = src.n;
         let mut a = len - 1;
         for b in 0..len {
-            let (sa, sb) = (dist[a], dist[b]);
+            let (sa, sb) = (src.dist[a], src.dist[b]);
             let a_in = sa >= 0.0;
             let b_in = sb >= 0.0;
             if a_in != b_in && cnt < MAX_CLIP {
@@ -173,6 +176,192 @@ pub fn clip_convex(
         src.n = 0;
     }
     ok
+}
+
+/// Area, centroid and contact line of the overlap of two convex polygons.
+#[derive(Debug, Clone, Copy)]
+pub struct Overlap {
+    /// Area, cm^2.
+    pub area: f64,
+    /// Centroid, cm.
+    pub centroid: Vec2,
+    /// The two boundary crossings farthest apart (None when one polygon holds the
+    /// other).
+    pub line: Option<(Vec2, Vec2)>,
+    /// Extent of the overlap across the contact line, cm (0 when not computed: the
+    /// fast path leaves it out).
+    pub thickness: f64,
+}
+
+/// [`overlap`] with its thickness across the contact line (for energy estimates;
+/// slower).
+pub fn overlap_with_thickness(a: &[Vec2], b: &[Vec2]) -> Option<Overlap> {
+    let (mut out, mut scratch) = (ClipOutput::default(), ClipOutput::default());
+    if !clip_convex(a, b, &mut out, &mut scratch) {
+        return None;
+    }
+    let (area, centroid) = polygon_area_centroid(out.points());
+    let line = out.contact_line();
+    let thickness = line.map_or(0.0, |(s1, s2)| {
+        let d = s2 - s1;
+        let n = Vec2::new(-d.y, d.x) / d.norm();
+        let proj = out.points().iter().map(|p| n.dot(&(p - s1)));
+        let (lo, hi) = proj.fold((f64::MAX, f64::MIN), |(l, h), x| (l.min(x), h.max(x)));
+        hi - lo
+    });
+    (area > 0.0).then_some(Overlap {
+        area,
+        centroid,
+        line,
+        thickness,
+    })
+}
+
+/// Clips segment `p`-`q` to the convex counter-clockwise polygon `poly`, testing its
+/// edges from `start` on (the edge most likely to reject first). Returns the
+/// parameter interval (t0, t1) inside, if any.
+/// Sets `*degenerate` when an endpoint lies exactly on an edge line.
+#[inline(always)]
+fn clip_segment_params(
+    p: Vec2,
+    q: Vec2,
+    poly: &[Vec2],
+    start: usize,
+    degenerate: &mut bool,
+) -> Option<(f64, f64)> {
+    let m = poly.len();
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    let mut k = start;
+    for _ in 0..m {
+        let b0 = poly[k];
+        let k1 = if k + 1 == m { 0 } else { k + 1 };
+        let e = poly[k1] - b0;
+        let sp = cross(e, p - b0);
+        let sq = cross(e, q - b0);
+        if sp == 0.0 || sq == 0.0 {
+            *degenerate = true;
+        }
+        if sp < 0.0 {
+            if sq < 0.0 {
+                return None;
+            }
+            t0 = t0.max(sp / (sp - sq));
+        } else if sq < 0.0 {
+            t1 = t1.min(sp / (sp - sq));
+        }
+        if t0 >= t1 {
+            return None;
+        }
+        k = k1;
+    }
+    Some((t0, t1))
+}
+
+/// The overlap of the convex counter-clockwise polygons `a` and `b`, by Green's
+/// theorem over the parts of each boundary that lie inside the other (each edge
+/// clipped by the other polygon, Cyrus-Beck). `fa` and `fb` are the edges of `a` and
+/// `b` facing the other polygon (any index is correct; the facing ones reject far
+/// edges at the first test). `origin` is a nearby point, for accuracy.
+///
+/// A vertex exactly on the other polygon's edge line (collinear boundaries, where
+/// Green's sum would count a shared piece twice) hands over to [`clip_convex`].
+pub fn overlap(a: &[Vec2], b: &[Vec2], fa: usize, fb: usize, origin: Vec2) -> Option<Overlap> {
+    let mut degenerate = false;
+    let g = overlap_green(a, b, fa, fb, origin, &mut degenerate);
+    if !degenerate {
+        return g;
+    }
+    let (mut out, mut scratch) = (ClipOutput::default(), ClipOutput::default());
+    if !clip_convex(a, b, &mut out, &mut scratch) {
+        return None;
+    }
+    let (area, centroid) = polygon_area_centroid(out.points());
+    (area > 0.0).then(|| Overlap {
+        area,
+        centroid,
+        line: out.contact_line(),
+        thickness: 0.0,
+    })
+}
+
+fn overlap_green(
+    a: &[Vec2],
+    b: &[Vec2],
+    fa: usize,
+    fb: usize,
+    origin: Vec2,
+    degenerate: &mut bool,
+) -> Option<Overlap> {
+    let mut a2 = 0.0;
+    let mut c = Vec2::zeros();
+    let mut crossings = [Vec2::zeros(); 8];
+    let mut nc = 0usize;
+    for (poly, other, start, record) in [(a, b, fb, true), (b, a, fa, false)] {
+        let n = poly.len();
+        for k in 0..n {
+            let p = poly[k];
+            let q = poly[if k + 1 == n { 0 } else { k + 1 }];
+            let Some((t0, t1)) = clip_segment_params(p, q, other, start, degenerate) else {
+                continue;
+            };
+            let d = q - p;
+            let u = p + d * t0 - origin;
+            let v = p + d * t1 - origin;
+            let w = cross(u, v);
+            a2 += w;
+            c += (u + v) * w;
+            if record {
+                if t0 > 0.0 && nc < crossings.len() {
+                    crossings[nc] = u + origin;
+                    nc += 1;
+                }
+                if t1 < 1.0 && nc < crossings.len() {
+                    crossings[nc] = v + origin;
+                    nc += 1;
+                }
+            }
+        }
+    }
+    if a2 <= 0.0 {
+        return None;
+    }
+    let line = match nc {
+        0 | 1 => None,
+        2 => Some((crossings[0], crossings[1])),
+        _ => {
+            let mut best = (0.0, crossings[0], crossings[1]);
+            for i in 0..nc {
+                for j in i + 1..nc {
+                    let d = (crossings[j] - crossings[i]).norm_squared();
+                    if d > best.0 {
+                        best = (d, crossings[i], crossings[j]);
+                    }
+                }
+            }
+            Some((best.1, best.2))
+        }
+    };
+    Some(Overlap {
+        area: a2 / 2.0,
+        centroid: origin + c / (3.0 * a2),
+        line,
+        thickness: 0.0,
+    })
+}
+
+/// The edge of the convex counter-clockwise polygon `poly` that faces the point `p`
+/// most: the one whose line has `p` farthest on its outer side.
+pub fn facing_edge(poly: &[Vec2], p: Vec2) -> usize {
+    let m = poly.len();
+    let mut best = (f64::MIN, 0);
+    for k in 0..m {
+        let e = poly[if k + 1 == m { 0 } else { k + 1 }] - poly[k];
+        let out = -cross(e, p - poly[k]) / e.norm();
+        if out > best.0 {
+            best = (out, k);
+        }
+    }
+    best.1
 }
 
 /// Signed area (positive when counter-clockwise), cm^2, and centroid, cm, of a polygon.
@@ -268,6 +457,144 @@ mod tests {
         pts.sort_by(|p, q| p.x.total_cmp(&q.x));
         assert!((pts[0] - Vec2::new(1.0, 2.0)).norm() < 1e-12);
         assert!((pts[1] - Vec2::new(2.0, 0.5)).norm() < 1e-12);
+    }
+
+    #[test]
+    fn facing_edges() {
+        let b = square(1.2, 0.4, 2.0);
+        assert_eq!(facing_edge(&b, Vec2::new(1.0, 1.4)), 3);
+        assert_eq!(facing_edge(&b, Vec2::new(2.2, 0.0)), 0);
+    }
+
+    #[test]
+    fn green_overlap_matches_sutherland_hodgman() {
+        // Pseudo-random convex polygons (regular polygons, jittered, rotated).
+        let seed = std::cell::Cell::new(12345u64);
+        let rnd = || {
+            let x = seed
+                .get()
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            seed.set(x);
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let poly = |cx: f64, cy: f64| -> Vec<Vec2> {
+            let n = 3 + (rnd() * 6.0) as usize;
+            let r = 0.5 + rnd();
+            let rot = rnd() * 6.3;
+            (0..n)
+                .map(|k| {
+                    let phi = rot + 2.0 * std::f64::consts::PI * k as f64 / n as f64;
+                    Vec2::new(cx + r * phi.cos(), cy + r * phi.sin())
+                })
+                .collect()
+        };
+        let (mut o, mut s) = (ClipOutput::default(), ClipOutput::default());
+        let mut hits = 0;
+        for _ in 0..500 {
+            let a = poly(0.0, 0.0);
+            let b = poly(1.5 * (rnd() - 0.5) * 2.0, 1.5 * (rnd() - 0.5) * 2.0);
+            let sh = clip_convex(&a, &b, &mut o, &mut s);
+            let fa = (rnd() * a.len() as f64) as usize;
+            let fb = (rnd() * b.len() as f64) as usize;
+            let g = overlap(&a, &b, fa, fb, a[0]);
+            if !sh {
+                assert!(g.is_none_or(|g| g.area < 1e-12));
+                continue;
+            }
+            let (area, cen) = polygon_area_centroid(o.points());
+            let g = g.unwrap();
+            hits += 1;
+            assert!(
+                (g.area - area).abs() < 1e-12 * area.max(1.0),
+                "{} {}",
+                g.area,
+                area
+            );
+            assert!((g.centroid - cen).norm() < 1e-9);
+            if let (Some((p, q)), Some((u, v))) = (o.contact_line(), g.line) {
+                let same = ((p - u).norm() < 1e-9 && (q - v).norm() < 1e-9)
+                    || ((p - v).norm() < 1e-9 && (q - u).norm() < 1e-9);
+                assert!(same, "{p:?} {q:?} vs {u:?} {v:?}");
+            }
+        }
+        assert!(hits > 100, "{hits}");
+    }
+
+    /// The overlap against an independent implementation: geo's boolean operations.
+    #[test]
+    fn overlap_matches_geo_boolean_ops() {
+        use geo::{Area, BooleanOps, Centroid, LineString, Polygon};
+        let to_geo = |p: &[Vec2]| {
+            let mut ring: Vec<(f64, f64)> = p.iter().map(|v| (v.x, v.y)).collect();
+            ring.push(ring[0]);
+            Polygon::new(LineString::from(ring), vec![])
+        };
+        let mut x = 987654321u64;
+        let mut rnd = move || {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut checked = 0;
+        for _ in 0..400 {
+            let mut make = |cx: f64, cy: f64| -> Vec<Vec2> {
+                // Convex: sorted random angles on an ellipse.
+                let n = 3 + (rnd() * 7.0) as usize;
+                let (ra, rb, rot) = (0.4 + rnd(), 0.4 + rnd(), rnd() * 6.3);
+                let mut ang: Vec<f64> = (0..n).map(|_| rnd() * std::f64::consts::TAU).collect();
+                ang.sort_by(f64::total_cmp);
+                ang.dedup_by(|a, b| (*a - *b).abs() < 1e-3);
+                ang.iter()
+                    .map(|t| {
+                        let (u, v) = (ra * t.cos(), rb * t.sin());
+                        Vec2::new(
+                            cx + u * rot.cos() - v * rot.sin(),
+                            cy + u * rot.sin() + v * rot.cos(),
+                        )
+                    })
+                    .collect()
+            };
+            let a = make(0.0, 0.0);
+            let (bx, by) = (2.0 * make(0.0, 0.0)[0].x, 2.0 * make(0.0, 0.0)[0].y);
+            let b = make(bx.clamp(-1.5, 1.5), by.clamp(-1.5, 1.5));
+            if a.len() < 3 || b.len() < 3 {
+                continue;
+            }
+            let inter = to_geo(&a).intersection(&to_geo(&b));
+            let area_geo = inter.unsigned_area();
+            let ours = overlap(&a, &b, 0, 0, a[0]);
+            if area_geo < 1e-6 {
+                assert!(ours.is_none_or(|o| o.area < 1e-9));
+                continue;
+            }
+            let o = ours.expect("overlap found by geo");
+            let c = inter.centroid().unwrap();
+            // geo's overlay snaps coordinates to a grid over the inputs' extent L: its
+            // areas carry absolute errors ~1e-9 L^2 (seen: 2.2e-9 on 0.5 cm^2 with
+            // L ~ 2 cm), so it is held to 1e-8 L^2; Sutherland-Hodgman (exact to
+            // rounding) is held to 1e-12.
+            let small = polygon_area_centroid(&a).0.min(polygon_area_centroid(&b).0);
+            let ext = a
+                .iter()
+                .chain(&b)
+                .map(|v| v.x.abs().max(v.y.abs()))
+                .fold(0.0, f64::max);
+            let tol = 1e-8 * ext * ext;
+            assert!((o.area - area_geo).abs() <= tol, "{} {}", o.area, area_geo);
+            let (mut so, mut ss) = (ClipOutput::default(), ClipOutput::default());
+            assert!(clip_convex(&a, &b, &mut so, &mut ss));
+            let (sh, shc) = polygon_area_centroid(so.points());
+            assert!((o.area - sh).abs() <= 1e-12 * sh.max(small));
+            assert!((o.centroid - shc).norm() <= 1e-12 * (small / sh).max(1.0) * 10.0);
+            let scale = a.iter().map(|v| v.norm()).fold(1.0, f64::max);
+            let ctol = 1e-8 * scale * (ext * ext / area_geo).max(1.0);
+            assert!((o.centroid.x - c.x()).abs() <= ctol);
+            assert!((o.centroid.y - c.y()).abs() <= ctol);
+            checked += 1;
+        }
+        assert!(checked > 100, "{checked}");
     }
 
     #[test]

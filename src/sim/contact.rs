@@ -1,7 +1,7 @@
 //! Contact forces: polygon-polygon overlap (elastic normal force, normal damping,
 //! Cundall-Strack friction) and the frictionless plate (MODEL.md section 2).
 
-use super::clip::{below_plate, clip_convex, polygon_area_centroid, ClipOutput};
+use super::clip::{below_plate, overlap, overlap_with_thickness};
 use super::Vec2;
 
 /// Constants of the contact law, derived once from the parameters.
@@ -17,6 +17,9 @@ pub struct ContactLaw {
     pub k_t: f64,
     /// Time step, s.
     pub dt: f64,
+    /// Compute the overlap's thickness for an accurate [`ContactForce::energy`]
+    /// (slower; for energy checks, not the step loop).
+    pub with_energy: bool,
 }
 
 /// Rigid-body state of one polygon as the contact law needs it.
@@ -43,7 +46,9 @@ pub struct ContactForce {
     pub point: Vec2,
     /// Force on j (the force on i is its opposite), dyn.
     pub force_j: Vec2,
-    /// Elastic energy estimate E A^2 / (2 L_c |S1 S2|), erg.
+    /// Elastic energy estimate, erg: `E A delta / (L_c (p + 1))`, exact when the
+    /// overlap grows as `A ~ delta^p` with the penetration `delta` along the normal,
+    /// `p = |S1 S2| delta / A` (1 for parallel edges, 2 for a wedge).
     pub energy: f64,
 }
 
@@ -62,9 +67,15 @@ pub const TOUCH_TOLERANCE: f64 = 1e-9;
 /// below every vertex of `b` (within [`TOUCH_TOLERANCE`]).
 #[inline(always)]
 fn separated_along(a: &[Vec2], b: &[Vec2], axis: Vec2) -> bool {
-    let hi_a = a.iter().map(|v| axis.dot(v)).fold(f64::MIN, f64::max);
-    let lo_b = b.iter().map(|v| axis.dot(v)).fold(f64::MAX, f64::min);
-    hi_a <= lo_b + TOUCH_TOLERANCE
+    let mut hi_a = f64::MIN;
+    for v in a {
+        let x = axis.dot(v);
+        if x > hi_a {
+            hi_a = x;
+        }
+    }
+    let lim = hi_a - TOUCH_TOLERANCE;
+    b.iter().all(|v| axis.dot(v) >= lim)
 }
 
 /// The edge normal (from a towards b) that separates the polygons by the widest gap,
@@ -91,41 +102,51 @@ fn separating_axis(a: &[Vec2], b: &[Vec2]) -> Option<Vec2> {
     best.map(|(_, n)| n)
 }
 
-/// Contact of polygons i and j. `spring` is the tangential displacement history of
-/// this pair (updated; reset to 0 when they separate); `axis` is the pair's cached
-/// separating direction (tested first: a cheap exact rejection; updated);
+/// What a contact pair remembers from step to step.
+#[derive(Debug, Clone, Copy)]
+pub struct PairState {
+    /// Tangential displacement of the Cundall-Strack spring, cm (0 when apart).
+    pub spring: f64,
+    /// Last known separating direction or contact normal, from i towards j: tested
+    /// first, a cheap exact rejection.
+    pub axis: Vec2,
+    /// The edges of i and of j facing the other polygon (where the overlap
+    /// computation starts; any value is correct).
+    pub edges: [usize; 2],
+}
+
+/// Contact of polygons i and j with the history `state` of the pair (updated);
 /// `friction_on` is false for a bonded pair (the beam carries shear). Returns None
 /// when they do not overlap.
-#[allow(clippy::too_many_arguments)]
 #[inline]
 pub fn polygon_contact(
     law: &ContactLaw,
     a: &Body,
     b: &Body,
-    spring: &mut f64,
-    axis: &mut Vec2,
+    state: &mut PairState,
     friction_on: bool,
-    buf: &mut ClipOutput,
-    scratch: &mut ClipOutput,
 ) -> Option<ContactForce> {
-    if separated_along(a.verts, b.verts, *axis) {
+    let spring = &mut state.spring;
+    if separated_along(a.verts, b.verts, state.axis) {
         *spring = 0.0;
         return None;
     }
-    if !clip_convex(a.verts, b.verts, buf, scratch) {
+    let ov = if law.with_energy {
+        overlap_with_thickness(a.verts, b.verts)
+    } else {
+        overlap(a.verts, b.verts, state.edges[0], state.edges[1], a.x)
+    };
+    let Some(ov) = ov else {
         *spring = 0.0;
         if let Some(n) = separating_axis(a.verts, b.verts) {
-            *axis = n;
+            state.axis = n;
         }
         return None;
-    }
-    let (area, c) = polygon_area_centroid(buf.points());
-    if area <= 0.0 {
-        *spring = 0.0;
-        return None;
-    }
+    };
+    let (area, c) = (ov.area, ov.centroid);
+    let thickness = ov.thickness;
     let d = b.x - a.x;
-    let (mut n, line) = match buf.contact_line() {
+    let (mut n, line) = match ov.line {
         Some((s1, s2)) if (s2 - s1).norm_squared() > 1e-24 => {
             let s = s2 - s1;
             let len = s.norm();
@@ -136,7 +157,7 @@ pub fn polygon_contact(
     if n.dot(&d) < 0.0 {
         n = -n;
     }
-    *axis = n;
+    state.axis = n;
     let l_c = 2.0 / (1.0 / a.r_eq + 1.0 / b.r_eq);
     let elastic = law.modulus * area / l_c;
     let va = a.v + perp(c - a.x) * a.omega;
@@ -161,7 +182,15 @@ pub fn polygon_contact(
     Some(ContactForce {
         point: c,
         force_j: force,
-        energy: law.modulus * area * area / (2.0 * l_c * line),
+        energy: {
+            let delta = if thickness > 0.0 {
+                thickness
+            } else {
+                area / line
+            };
+            let p = (line * delta / area).clamp(1.0, 2.0);
+            law.modulus * area * delta / (l_c * (p + 1.0))
+        },
     })
 }
 
@@ -205,6 +234,14 @@ mod tests {
         }
     }
 
+    fn state() -> PairState {
+        PairState {
+            spring: 0.0,
+            axis: Vec2::new(-1.0, 0.0),
+            edges: [0, 0],
+        }
+    }
+
     fn law() -> ContactLaw {
         ContactLaw {
             modulus: 1e10,
@@ -212,6 +249,7 @@ mod tests {
             friction: 0.3,
             k_t: 2.5e9,
             dt: 1e-7,
+            with_energy: false,
         }
     }
 
@@ -220,12 +258,14 @@ mod tests {
         let (xa, xb) = (Vec2::new(0.0, 0.0), Vec2::new(0.99, 0.0));
         let (va, vb) = (square(xa, 1.0), square(xb, 1.0));
         let (a, b) = (body(&va, xa, Vec2::zeros()), body(&vb, xb, Vec2::zeros()));
-        let (mut o, mut s) = (ClipOutput::default(), ClipOutput::default());
-        let (mut spring, mut axis) = (0.0, Vec2::new(1.0, 0.0));
-        let f =
-            polygon_contact(&law(), &a, &b, &mut spring, &mut axis, true, &mut o, &mut s).unwrap();
+        let mut st = state();
+        let f = polygon_contact(&law(), &a, &b, &mut st, true).unwrap();
         let expected = 1e10 * 0.01 / a.r_eq;
-        assert!((f.force_j.x - expected).abs() < 1e-6 * expected);
+        assert!(
+            (f.force_j.x - expected).abs() < 1e-6 * expected,
+            "{:?} vs {expected}",
+            f.force_j
+        );
         assert!(f.force_j.y.abs() < 1e-6 * expected);
         assert!((f.point - Vec2::new(0.495, 0.0)).norm() < 1e-12);
     }
@@ -239,17 +279,15 @@ mod tests {
         let b = body(&vb, xb, Vec2::new(1e4, 1e4));
         let mut l = law();
         l.damping = 1e5;
-        let (mut o, mut s) = (ClipOutput::default(), ClipOutput::default());
-        let (mut spring, mut axis) = (0.0, Vec2::new(1.0, 0.0));
-        let f = polygon_contact(&l, &a, &b, &mut spring, &mut axis, true, &mut o, &mut s).unwrap();
+        let mut st = state();
+        let f = polygon_contact(&l, &a, &b, &mut st, true).unwrap();
         assert_eq!(f.force_j.x, 0.0);
         assert_eq!(f.force_j.y, 0.0);
         // Now no damping: friction opposes sliding and is capped by mu F_n.
         l.damping = 0.0;
-        spring = 0.0;
+        st.spring = 0.0;
         for _ in 0..1000 {
-            let f =
-                polygon_contact(&l, &a, &b, &mut spring, &mut axis, true, &mut o, &mut s).unwrap();
+            let f = polygon_contact(&l, &a, &b, &mut st, true).unwrap();
             assert!(f.force_j.y <= 0.0);
             assert!(f.force_j.y.abs() <= 0.3 * f.force_j.x * (1.0 + 1e-12));
         }

@@ -66,7 +66,8 @@ pub fn correct(scheme: Integrator, r: &mut Dof, acc: f64, half_dt2: f64) {
 mod tests {
     use super::*;
 
-    /// Integrates x'' = -w^2 x over one period; returns the position error.
+    /// Integrates x'' = -w^2 x over 1.125 periods (off the extremum, so that a phase
+    /// error shows at first order); returns the position error.
     fn oscillator_error(scheme: Integrator, steps: usize) -> f64 {
         let w = 2.0 * std::f64::consts::PI;
         let dt = 1.0 / steps as f64;
@@ -76,12 +77,13 @@ mod tests {
         if scheme == Integrator::Gear {
             r[4] = w.powi(4) * dt.powi(4) / 24.0;
         }
-        for _ in 0..steps {
+        let total = steps + steps / 8;
+        for _ in 0..total {
             predict(scheme, &mut r);
             let a = -w * w * r[0];
             correct(scheme, &mut r, a, h);
         }
-        (r[0] - 1.0).abs()
+        (r[0] - (w * total as f64 * dt).cos()).abs()
     }
 
     #[test]

@@ -14,6 +14,8 @@ mod integrator;
 mod neighbors;
 mod observe;
 mod params;
+#[cfg(test)]
+mod physics_tests;
 mod world;
 
 pub use clip::{clip_convex, polygon_area_centroid, ClipOutput};
@@ -22,7 +24,7 @@ pub use error::SimError;
 pub use fragments::label_fragments;
 pub use observe::{Break, Fragment, RunOptions, RunResult, Sample, Snapshot, StopReason};
 pub use params::{Integrator, Params, IMPACT_KEYS, MODEL_VERSION};
-pub use world::{simulate, World};
+pub use world::{simulate, stable_dt, Energies, World};
 
 /// 2D vector of f64 (cm, cm/s, dyn, ...).
 pub type Vec2 = nalgebra::Vector2<f64>;

@@ -5,6 +5,7 @@
 //! carries over from one list to the next by a merge, and the order of force
 //! summation is deterministic.
 
+use super::contact::PairState;
 use super::Vec2;
 
 /// Marks a pair without a beam.
@@ -19,11 +20,13 @@ pub struct Pair {
     pub j: u32,
     /// The beam joining them, or [`NO_BEAM`].
     pub beam: u32,
-    /// Tangential displacement of the Cundall-Strack spring, cm.
-    pub spring: f64,
-    /// Last known separating direction (or contact normal), from i to j.
-    pub axis: Vec2,
+    /// Contact history; its facing edges are [`NO_EDGE`] until known (reset at every
+    /// rebuild, since the polygons may have turned).
+    pub state: PairState,
 }
+
+/// Marks a pair whose facing edge is not known yet.
+pub const NO_EDGE: usize = usize::MAX;
 
 /// The Verlet list and its cell grid (all buffers reused between rebuilds).
 #[derive(Debug, Default)]
@@ -142,8 +145,11 @@ impl NeighborList {
                     i: i as u32,
                     j,
                     beam,
-                    spring: 0.0,
-                    axis: d / d.norm(),
+                    state: PairState {
+                        spring: 0.0,
+                        axis: d / d.norm(),
+                        edges: [NO_EDGE; 2],
+                    },
                 });
             }
         }
@@ -154,8 +160,8 @@ impl NeighborList {
                 k += 1;
             }
             if k < self.old.len() && (self.old[k].i, self.old[k].j) == (p.i, p.j) {
-                p.spring = self.old[k].spring;
-                p.axis = self.old[k].axis;
+                p.state.spring = self.old[k].state.spring;
+                p.state.axis = self.old[k].state.axis;
             }
         }
     }
@@ -205,9 +211,9 @@ mod tests {
         let mut nl = NeighborList::new(0.1);
         nl.rebuild(&pos, &rb, |_, _| NO_BEAM);
         assert_eq!(nl.pairs.len(), 2);
-        nl.pairs[1].spring = 0.25;
+        nl.pairs[1].state.spring = 0.25;
         nl.rebuild(&pos, &rb, |_, _| NO_BEAM);
-        assert_eq!(nl.pairs[1].spring, 0.25);
-        assert_eq!(nl.pairs[0].spring, 0.0);
+        assert_eq!(nl.pairs[1].state.spring, 0.25);
+        assert_eq!(nl.pairs[0].state.spring, 0.0);
     }
 }

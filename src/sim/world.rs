@@ -8,12 +8,12 @@
 use std::time::Instant;
 
 use super::beam::{beam_energy, beam_load, break_measure};
-use super::clip::ClipOutput;
+use super::clip::facing_edge;
 use super::contact::{plate_contact, polygon_contact, Body, ContactLaw};
 use super::disc::Disc;
 use super::fragments::{fragment_table, label_fragments};
 use super::integrator::{correct, predict, Dof};
-use super::neighbors::{NeighborList, NO_BEAM};
+use super::neighbors::{NeighborList, NO_BEAM, NO_EDGE};
 use super::observe::{Break, RunOptions, RunResult, Sample, Snapshot, StopReason};
 use super::{Params, SimError, Vec2, MODEL_VERSION};
 
@@ -72,7 +72,6 @@ pub struct World {
     // Contacts.
     neighbors: NeighborList,
     law: ContactLaw,
-    clip: Option<Box<(ClipOutput, ClipOutput)>>,
     /// Beams broken so far, in order.
     pub breaks: Vec<Break>,
     /// Elastic energy lost with broken beams, erg.
@@ -183,6 +182,7 @@ impl World {
             friction: params.friction,
             k_t: params.tangential_ratio * params.young_modulus,
             dt,
+            with_energy: false,
         };
         let mut w = World {
             params: params.clone(),
@@ -210,7 +210,6 @@ impl World {
             adj,
             neighbors: NeighborList::new(0.1 * params.polygon_size),
             law,
-            clip: Some(Box::default()),
             breaks: Vec::new(),
             e_broken: 0.0,
             plate_force: 0.0,
@@ -238,6 +237,15 @@ impl World {
             self.gx[i][1] += dv[i].x * self.dt;
             self.gy[i][1] += dv[i].y * self.dt;
             self.gp[i][1] += domega[i] * self.dt;
+        }
+        self.update_kinematics();
+    }
+
+    /// Moves the whole disc by `d`, cm (for tests away from the plate).
+    pub fn shift(&mut self, d: Vec2) {
+        for i in 0..self.len() {
+            self.gx[i][0] += d.x;
+            self.gy[i][0] += d.y;
         }
         self.update_kinematics();
     }
@@ -322,19 +330,10 @@ impl World {
                 continue;
             }
             let (i, j) = (b.i as usize, b.j as usize);
-            let load = beam_load(
-                self.pos[j] - self.pos[i],
-                b.dir0,
-                self.psi[i],
-                self.psi[j],
-                b.l0,
-                b.width,
-                b.inertia,
-                eb,
-            );
+            let load = beam_load(b, self.pos[j] - self.pos[i], self.psi[i], self.psi[j], eb);
             if p.breaking && break_measure(&load, p.eps_th, theta_th, p.tension_only) >= 1.0 {
                 self.broken[k] = true;
-                self.e_broken += beam_energy(&load, b.l0, b.width, b.inertia, eb);
+                self.e_broken += beam_energy(b, &load, eb);
                 self.breaks.push(Break {
                     beam: k as u32,
                     i: b.i,
@@ -359,35 +358,24 @@ impl World {
 
     fn contact_forces(&mut self) {
         let cross = |a: Vec2, b: Vec2| a.x * b.y - a.y * b.x;
-        // The clip buffers leave `self` for the loop (moving a Box: no allocation).
-        let Some(mut clip) = self.clip.take() else {
-            return;
-        };
         for k in 0..self.neighbors.pairs.len() {
             let pair = self.neighbors.pairs[k];
             let (i, j) = (pair.i as usize, pair.j as usize);
             let reach = self.r_bound[i] + self.r_bound[j];
-            let (mut spring, mut axis) = (pair.spring, pair.axis);
+            let mut state = pair.state;
             if (self.pos[j] - self.pos[i]).norm_squared() >= reach * reach {
-                if spring != 0.0 {
-                    self.neighbors.pairs[k].spring = 0.0;
+                if state.spring != 0.0 {
+                    self.neighbors.pairs[k].state.spring = 0.0;
                 }
                 continue;
             }
             let bonded = pair.beam != NO_BEAM && !self.broken[pair.beam as usize];
             let (a, b) = (self.body(i), self.body(j));
-            let hit = polygon_contact(
-                &self.law,
-                &a,
-                &b,
-                &mut spring,
-                &mut axis,
-                !bonded,
-                &mut clip.0,
-                &mut clip.1,
-            );
-            self.neighbors.pairs[k].spring = spring;
-            self.neighbors.pairs[k].axis = axis;
+            if state.edges[0] == NO_EDGE {
+                state.edges = [facing_edge(a.verts, b.x), facing_edge(b.verts, a.x)];
+            }
+            let hit = polygon_contact(&self.law, &a, &b, &mut state, !bonded);
+            self.neighbors.pairs[k].state = state;
             if let Some(c) = hit {
                 let f = c.force_j;
                 self.force[j] += f;
@@ -396,7 +384,6 @@ impl World {
                 self.torque[i] -= cross(c.point - self.pos[i], f);
             }
         }
-        self.clip = Some(clip);
     }
 
     fn plate_forces(&mut self) {
@@ -460,38 +447,21 @@ impl World {
                 continue;
             }
             let (i, j) = (b.i as usize, b.j as usize);
-            let load = beam_load(
-                self.pos[j] - self.pos[i],
-                b.dir0,
-                self.psi[i],
-                self.psi[j],
-                b.l0,
-                b.width,
-                b.inertia,
-                eb,
-            );
-            e.beams += beam_energy(&load, b.l0, b.width, b.inertia, eb);
+            let load = beam_load(b, self.pos[j] - self.pos[i], self.psi[i], self.psi[j], eb);
+            e.beams += beam_energy(b, &load, eb);
         }
-        let (mut ca, mut cb) = (ClipOutput::default(), ClipOutput::default());
         for k in 0..self.neighbors.pairs.len() {
             let pair = self.neighbors.pairs[k];
             let (a, b) = (self.body(pair.i as usize), self.body(pair.j as usize));
-            let (mut spring, mut axis) = (pair.spring, pair.axis);
+            let mut state = pair.state;
+            state.edges = [0, 0];
             let law = ContactLaw {
                 damping: 0.0,
                 friction: 0.0,
+                with_energy: true,
                 ..self.law
             };
-            if let Some(c) = polygon_contact(
-                &law,
-                &a,
-                &b,
-                &mut spring,
-                &mut axis,
-                false,
-                &mut ca,
-                &mut cb,
-            ) {
+            if let Some(c) = polygon_contact(&law, &a, &b, &mut state, false) {
                 e.contacts += c.energy;
             }
         }

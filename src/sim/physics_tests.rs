@@ -1,0 +1,212 @@
+//! Physics tests of the whole simulator: conservation laws in free flight, the energy
+//! of a freely vibrating disc, the momentum balance of an impact, the two limits of
+//! impact speed, determinism, and the agreement of the two integrators.
+
+use rand_chacha::rand_core::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+use super::*;
+
+/// A disc far above the plate, barely moving, then shaken with random velocities.
+fn shaken(radius: f64, elastic: bool, amplitude: f64, set: &[(&str, &str)]) -> World {
+    let mut p = Params {
+        radius,
+        v0: 1.0,
+        theta: 1e-3,
+        ..Params::default()
+    };
+    for (k, v) in set {
+        p.set(k, v).unwrap();
+    }
+    if elastic {
+        p.breaking = false;
+        p.contact_damping = 0.0;
+        p.plate_damping = 0.0;
+        p.beam_damping = 0.0;
+    }
+    let mut w = World::new(&p).unwrap();
+    w.shift(Vec2::new(0.0, 10.0 * radius));
+    let mut rng = ChaCha8Rng::seed_from_u64(9);
+    let mut u = || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64 - 0.5;
+    let n = w.len();
+    let dv: Vec<Vec2> = (0..n).map(|_| Vec2::new(u(), u()) * amplitude).collect();
+    let dw: Vec<f64> = (0..n).map(|_| u() * amplitude / 0.5).collect();
+    w.perturb(&dv, &dw);
+    w
+}
+
+fn total(e: &Energies) -> f64 {
+    e.kinetic + e.beams + e.contacts + e.plate + e.broken
+}
+
+/// Relative drifts of the total energy over 10^4 steps, sampled every 500 steps.
+fn energy_drift(w: &mut World) -> (f64, Energies) {
+    let t0 = total(&w.energies());
+    let mut worst: f64 = 0.0;
+    for k in 0..10_000 {
+        w.step();
+        if k % 500 == 499 {
+            worst = worst.max((total(&w.energies()) - t0).abs() / t0);
+        }
+    }
+    (worst, w.energies())
+}
+
+/// The beams are conservative and the integrator accurate: with breaking and damping
+/// off and the polygon contacts made negligibly soft, the energy of a freely
+/// vibrating disc stays within 0.1 % over 10^4 steps.
+#[test]
+fn free_vibration_conserves_energy() {
+    let mut w = shaken(5.0, true, 50.0, &[("young_modulus", "100")]);
+    let (worst, e) = energy_drift(&mut w);
+    eprintln!(
+        "free vibration, beams only: kinetic {:.3e} beams {:.3e} erg; worst drift {worst:.2e}",
+        e.kinetic, e.beams
+    );
+    assert!(e.beams > 0.05 * total(&e), "the disc really vibrates");
+    assert!(worst < 1e-3, "energy drift {worst}");
+}
+
+/// The overlap contact law (force E A / L_c along the normal of the contact line) is
+/// not the gradient of a potential: with contacts on, the energy (with the contact
+/// energy estimated from the overlap) only stays close, not exactly conserved.
+#[test]
+fn free_vibration_with_contacts_stays_close() {
+    let mut w = shaken(5.0, true, 50.0, &[]);
+    let (worst, e) = energy_drift(&mut w);
+    eprintln!(
+        "free vibration with contacts: kinetic {:.3e} beams {:.3e} contacts {:.3e} erg; worst drift {worst:.2e}",
+        e.kinetic, e.beams, e.contacts
+    );
+    assert!(e.contacts > 0.01 * total(&e), "contacts are engaged");
+    assert!(worst < 0.03, "energy drift {worst}");
+}
+
+#[test]
+fn free_flight_conserves_momenta() {
+    let mut w = shaken(5.0, false, 50.0, &[]);
+    let (p0, l0) = (w.momentum(), w.angular_momentum());
+    let scale = w.len() as f64 * 50.0;
+    for _ in 0..3000 {
+        w.step();
+    }
+    let (p1, l1) = (w.momentum(), w.angular_momentum());
+    eprintln!("momentum {p0:?} -> {p1:?}; angular {l0:.6e} -> {l1:.6e}");
+    assert!((p1 - p0).norm() < 1e-9 * scale, "{p0:?} {p1:?}");
+    assert!((l1 - l0).abs() < 1e-9 * l0.abs().max(scale), "{l0} {l1}");
+}
+
+fn run(radius: f64, v0: f64, seed: u64, set: &[(&str, &str)]) -> RunResult {
+    let mut p = Params {
+        radius,
+        v0,
+        seed,
+        ..Params::default()
+    };
+    for (k, v) in set {
+        p.set(k, v).unwrap();
+    }
+    simulate(&p, &RunOptions::default()).unwrap()
+}
+
+#[test]
+fn normal_impact_keeps_x_momentum_zero() {
+    let r = run(10.0, 600.0, 2, &[]);
+    let px: f64 = r.fragments.iter().map(|f| f.mass * f.vx).sum();
+    let mass: f64 = r.fragments.iter().map(|f| f.mass).sum();
+    eprintln!(
+        "normal impact: {} fragments, px / (m v0) = {:.2e}",
+        r.n_fragments,
+        px / (r.m_total * 600.0)
+    );
+    assert!((mass - r.m_total).abs() < 1e-9 * r.m_total);
+    assert!(px.abs() < 0.01 * r.m_total * 600.0);
+    assert!(r.n_broken > 0);
+}
+
+#[test]
+fn slow_impact_leaves_the_disc_whole() {
+    let r = run(10.0, 20.0, 1, &[]);
+    eprintln!(
+        "v0 = 20: m_max/m_tot = {:.4}, {} broken",
+        r.m_max / r.m_total,
+        r.n_broken
+    );
+    assert!(r.m_max / r.m_total > 0.95);
+}
+
+#[test]
+fn fast_impact_shatters_the_disc() {
+    let r = run(10.0, 2000.0, 1, &[]);
+    eprintln!(
+        "v0 = 2000: m_max/m_tot = {:.4}, {} fragments",
+        r.m_max / r.m_total,
+        r.n_fragments
+    );
+    assert!(r.m_max / r.m_total < 0.2);
+}
+
+#[test]
+fn same_seed_same_result_other_seed_other_lattice() {
+    let strip = |r: &RunResult| {
+        let mut v = serde_json::to_value(r).unwrap();
+        let m = v.as_object_mut().unwrap();
+        m.remove("wall_seconds");
+        m.remove("polygon_steps_per_second");
+        serde_json::to_string(&v).unwrap()
+    };
+    let a = run(4.0, 800.0, 3, &[]);
+    let b = run(4.0, 800.0, 3, &[]);
+    let c = run(4.0, 800.0, 4, &[]);
+    assert_eq!(strip(&a), strip(&b));
+    assert_ne!(strip(&a), strip(&c));
+}
+
+#[test]
+fn verlet_and_gear_agree_on_fragment_statistics() {
+    // Over a few seeds, the damage and the largest fragment agree within the
+    // seed-to-seed scatter.
+    let (mut dg, mut dv, mut mg, mut mv) = (0.0, 0.0, 0.0, 0.0);
+    let seeds = [1, 2, 3];
+    for s in seeds {
+        let g = run(6.0, 700.0, s, &[]);
+        let v = run(6.0, 700.0, s, &[("integrator", "verlet")]);
+        dg += g.damage_ratio;
+        dv += v.damage_ratio;
+        mg += g.m_max / g.m_total;
+        mv += v.m_max / v.m_total;
+    }
+    let n = seeds.len() as f64;
+    let (dg, dv, mg, mv) = (dg / n, dv / n, mg / n, mv / n);
+    eprintln!("gear d = {dg:.4}, m_max = {mg:.3}; verlet d = {dv:.4}, m_max = {mv:.3}");
+    assert!((dg - dv).abs() < 0.15 * dg, "damage {dg} vs {dv}");
+    assert!((mg - mv).abs() < 0.15, "m_max {mg} vs {mv}");
+}
+
+#[test]
+fn diverging_run_is_an_error() {
+    let p = Params {
+        radius: 4.0,
+        v0: 300.0,
+        dt: 1e-5,
+        force: true,
+        ..Params::default()
+    };
+    match simulate(&p, &RunOptions::default()) {
+        Err(SimError::Diverged { reason, .. }) => eprintln!("diverged: {reason}"),
+        other => panic!("expected divergence, got {:?}", other.map(|r| r.n_broken)),
+    }
+}
+
+#[test]
+fn too_large_dt_is_refused() {
+    let p = Params {
+        radius: 4.0,
+        dt: 1e-5,
+        ..Params::default()
+    };
+    assert!(matches!(
+        World::new(&p),
+        Err(SimError::TimeStepTooLarge { .. })
+    ));
+}
