@@ -1,1 +1,3 @@
 //! Reports: tables (Markdown, CSV), plots (SVG) and crack-pattern pictures.
+
+pub mod plots;

@@ -1,0 +1,470 @@
+//! The critical point of the fragmentation transition per (R, theta), located on the
+//! per-seed curves of a velocity sweep by the paper's three criteria: the peak of the
+//! mean second-largest mass m_2nd, the peak of the average fragment mass M2/M1, and the
+//! inflection (steepest descent) of the mean largest mass m_max.
+//!
+//! Each feature is located between grid points: a peak by the vertex of a
+//! least-squares parabola through the `window` grid points around the largest mean;
+//! the inflection by the minimum of the finite-difference slope of the mean curve,
+//! refined by a parabola through the `window` slopes around the steepest one. The fit
+//! is in ln v0 by default ([`Axis::Log`]; log-spaced sweeps are common), or in v0. The
+//! uncertainty is a bootstrap over seeds: at every grid point the per-seed values are
+//! redrawn with replacement, the feature is located again, and the standard deviation
+//! of the replicates is the error. At fixed theta the location in v_n = v0 sin(theta)
+//! is the same point scaled, and the critical specific energy is E0/m_tot = v0_c^2 / 2.
+
+use super::error::{check_finite, check_positive, AnalysisError, Result};
+use super::stats::{bootstrap, mean, polyfit, Resampler};
+
+/// The per-seed values of one observable at one impact velocity.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridPoint {
+    /// Impact speed v0 (cm/s).
+    pub v0: f64,
+    /// One value per seed (any unit; the location does not depend on it).
+    pub values: Vec<f64>,
+}
+
+/// What to locate on a curve.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Feature {
+    /// The maximum of the mean curve.
+    Peak,
+    /// The most negative slope of the mean curve (inflection of a falling curve).
+    SteepestDescent,
+}
+
+/// The abscissa in which the local fit is made.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Axis {
+    /// Fit in v0.
+    Linear,
+    /// Fit in ln v0.
+    Log,
+}
+
+/// Options of the locator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LocateOptions {
+    /// Points of the local parabola fit (odd, at least 3; default: 5). Clipped to the
+    /// points available.
+    pub window: usize,
+    /// Abscissa of the local fit (default: [`Axis::Log`]).
+    pub axis: Axis,
+    /// Bootstrap replicates for the error (default: 200).
+    pub bootstrap: usize,
+    /// Seed of the bootstrap (default: 1).
+    pub seed: u64,
+}
+
+impl Default for LocateOptions {
+    fn default() -> Self {
+        LocateOptions {
+            window: 5,
+            axis: Axis::Log,
+            bootstrap: 200,
+            seed: 1,
+        }
+    }
+}
+
+/// A located feature.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Location {
+    /// Impact speed of the feature (cm/s).
+    pub v0: f64,
+    /// Bootstrap standard error of `v0` (cm/s).
+    pub v0_err: f64,
+    /// Bootstrap replicates attempted.
+    pub replicates: usize,
+    /// Replicates in which the feature could not be located (excluded).
+    pub failed: usize,
+}
+
+/// Locates `feature` on the mean curve of `grid` (grid points in any order; at least
+/// three distinct v0 > 0), with a bootstrap error over the per-point values.
+pub fn locate(grid: &[GridPoint], feature: Feature, opts: &LocateOptions) -> Result<Location> {
+    let what = "critical point";
+    if opts.window < 3 {
+        return Err(AnalysisError::InvalidOption {
+            name: "window",
+            reason: format!("{} points; need at least 3", opts.window),
+        });
+    }
+    let mut grid: Vec<&GridPoint> = grid.iter().filter(|g| !g.values.is_empty()).collect();
+    grid.sort_by(|a, b| a.v0.total_cmp(&b.v0));
+    let v0: Vec<f64> = grid.iter().map(|g| g.v0).collect();
+    check_positive(what, &v0)?;
+    for g in &grid {
+        check_finite(what, &g.values)?;
+    }
+    if v0.windows(2).any(|w| w[0] == w[1]) {
+        return Err(AnalysisError::Degenerate {
+            what,
+            reason: "two grid points with the same v0; merge them first".into(),
+        });
+    }
+    let need = if feature == Feature::Peak { 3 } else { 4 };
+    if grid.len() < need {
+        return Err(AnalysisError::TooFewPoints {
+            what,
+            need,
+            got: grid.len(),
+        });
+    }
+    let u: Vec<f64> = match opts.axis {
+        Axis::Linear => v0.clone(),
+        Axis::Log => v0.iter().map(|v| v.ln()).collect(),
+    };
+    let to_v0 = |t: f64| match opts.axis {
+        Axis::Linear => t,
+        Axis::Log => t.exp(),
+    };
+    let means: Vec<f64> = grid
+        .iter()
+        .map(|g| mean(&g.values).unwrap_or(0.0))
+        .collect();
+    let best = locate_on_curve(&u, &means, feature, opts.window)?;
+    let spread = bootstrap(opts.bootstrap, opts.seed, |rs: &mut Resampler| {
+        let m: Vec<f64> = grid
+            .iter()
+            .map(|g| mean(&rs.resample(&g.values)).unwrap_or(0.0))
+            .collect();
+        locate_on_curve(&u, &m, feature, opts.window)
+            .ok()
+            .map(|t| vec![to_v0(t)])
+    })?;
+    Ok(Location {
+        v0: to_v0(best),
+        v0_err: spread.std[0],
+        replicates: spread.replicates,
+        failed: spread.failed,
+    })
+}
+
+/// Locates the feature on one curve `y(u)` (u sorted ascending); returns u.
+fn locate_on_curve(u: &[f64], y: &[f64], feature: Feature, window: usize) -> Result<f64> {
+    match feature {
+        Feature::Peak => vertex_near_extremum(u, y, window, true),
+        Feature::SteepestDescent => {
+            let mid: Vec<f64> = u.windows(2).map(|w| 0.5 * (w[0] + w[1])).collect();
+            let slope: Vec<f64> = u
+                .windows(2)
+                .zip(y.windows(2))
+                .map(|(uw, yw)| (yw[1] - yw[0]) / (uw[1] - uw[0]))
+                .collect();
+            vertex_near_extremum(&mid, &slope, window, false)
+        }
+    }
+}
+
+/// Vertex of the parabola through the `window` points around the largest (`max`) or
+/// smallest value of `y`. The extremum must not be the first or last point, the
+/// parabola must open the right way, and its vertex must lie inside the window.
+fn vertex_near_extremum(u: &[f64], y: &[f64], window: usize, max: bool) -> Result<f64> {
+    let what = "critical point";
+    let n = u.len();
+    let key = |i: usize| if max { y[i] } else { -y[i] };
+    let i = (0..n)
+        .max_by(|&a, &b| key(a).total_cmp(&key(b)))
+        .expect("non-empty curve");
+    let kind = if max { "maximum" } else { "steepest slope" };
+    if i == 0 || i == n - 1 {
+        return Err(AnalysisError::NotBracketed {
+            what,
+            reason: format!(
+                "the {kind} is at the {} grid point",
+                if i == 0 { "first" } else { "last" }
+            ),
+        });
+    }
+    let k = window.min(n);
+    let start = i.saturating_sub(k / 2).min(n - k);
+    let (us, ys) = (&u[start..start + k], &y[start..start + k]);
+    let p = polyfit(us, ys, 2)?;
+    let c2 = p.coeffs[2];
+    if (max && c2 >= 0.0) || (!max && c2 <= 0.0) {
+        return Err(AnalysisError::NotBracketed {
+            what,
+            reason: format!("the local parabola around the {kind} has no {kind}"),
+        });
+    }
+    let vertex = p.x_ref - p.coeffs[1] / (2.0 * c2);
+    if vertex < us[0] || vertex > us[k - 1] {
+        return Err(AnalysisError::NotBracketed {
+            what,
+            reason: format!("the local parabola's vertex falls outside its {k}-point window"),
+        });
+    }
+    Ok(vertex)
+}
+
+/// One finished run of a sweep at fixed (R, theta), as needed for the critical point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CriticalRun {
+    /// Impact speed v0 (cm/s).
+    pub v0: f64,
+    /// Largest fragment mass (g, or normalised by m_tot).
+    pub m_max: f64,
+    /// Second-largest fragment mass (same unit as `m_max`).
+    pub m_2nd: f64,
+    /// Average fragment mass M2/M1 (same unit as `m_max`).
+    pub m2_over_m1: f64,
+}
+
+/// The paper's three criteria for the critical point.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum CriticalMethod {
+    /// Peak of the mean second-largest mass.
+    SecondLargestPeak,
+    /// Peak of the mean average fragment mass M2/M1.
+    AverageMassPeak,
+    /// Inflection (steepest descent) of the mean largest mass.
+    LargestInflection,
+}
+
+impl CriticalMethod {
+    /// All three criteria.
+    pub const ALL: [CriticalMethod; 3] = [
+        CriticalMethod::SecondLargestPeak,
+        CriticalMethod::AverageMassPeak,
+        CriticalMethod::LargestInflection,
+    ];
+
+    /// Stable machine-readable name (used in `fits.json`).
+    pub fn name(self) -> &'static str {
+        match self {
+            CriticalMethod::SecondLargestPeak => "m2nd_peak",
+            CriticalMethod::AverageMassPeak => "m2_m1_peak",
+            CriticalMethod::LargestInflection => "mmax_inflection",
+        }
+    }
+
+    fn feature(self) -> Feature {
+        match self {
+            CriticalMethod::LargestInflection => Feature::SteepestDescent,
+            _ => Feature::Peak,
+        }
+    }
+
+    fn value(self, run: &CriticalRun) -> f64 {
+        match self {
+            CriticalMethod::SecondLargestPeak => run.m_2nd,
+            CriticalMethod::AverageMassPeak => run.m2_over_m1,
+            CriticalMethod::LargestInflection => run.m_max,
+        }
+    }
+}
+
+/// The critical point of one (R, theta) by one criterion.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CriticalPoint {
+    /// The criterion.
+    pub method: CriticalMethod,
+    /// Critical impact speed (cm/s).
+    pub v0_c: f64,
+    /// Its bootstrap standard error (cm/s).
+    pub v0_c_err: f64,
+    /// Critical normal speed v_n = v0_c sin(theta) (cm/s).
+    pub vn_c: f64,
+    /// Its standard error (cm/s).
+    pub vn_c_err: f64,
+    /// Critical specific energy E0/m_tot = v0_c^2 / 2 (erg/g = cm^2/s^2).
+    pub specific_energy_c: f64,
+    /// Its standard error, `v0_c * v0_c_err` (erg/g).
+    pub specific_energy_c_err: f64,
+    /// Runs used.
+    pub runs: usize,
+    /// Distinct velocities used.
+    pub grid_points: usize,
+    /// Bootstrap replicates attempted and failed.
+    pub replicates: usize,
+    /// Bootstrap replicates that failed (feature not bracketed).
+    pub failed: usize,
+}
+
+/// Groups runs by v0 (exactly equal speeds, as stored) into grid points of one
+/// observable.
+pub fn grid_of(runs: &[CriticalRun], value: impl Fn(&CriticalRun) -> f64) -> Vec<GridPoint> {
+    let mut sorted: Vec<&CriticalRun> = runs.iter().collect();
+    sorted.sort_by(|a, b| a.v0.total_cmp(&b.v0));
+    let mut grid: Vec<GridPoint> = Vec::new();
+    for r in sorted {
+        match grid.last_mut() {
+            Some(g) if g.v0 == r.v0 => g.values.push(value(r)),
+            _ => grid.push(GridPoint {
+                v0: r.v0,
+                values: vec![value(r)],
+            }),
+        }
+    }
+    grid
+}
+
+/// The critical point of one sweep at fixed (R, theta) by `method`. `theta_deg` is
+/// the impact angle to the horizontal (degrees, 0 < theta <= 90).
+pub fn critical_point(
+    runs: &[CriticalRun],
+    theta_deg: f64,
+    method: CriticalMethod,
+    opts: &LocateOptions,
+) -> Result<CriticalPoint> {
+    if !(theta_deg > 0.0 && theta_deg <= 90.0) {
+        return Err(AnalysisError::InvalidValue {
+            what: "impact angle (degrees)",
+            value: theta_deg,
+        });
+    }
+    let grid = grid_of(runs, |r| method.value(r));
+    let loc = locate(&grid, method.feature(), opts)?;
+    let s = theta_deg.to_radians().sin();
+    Ok(CriticalPoint {
+        method,
+        v0_c: loc.v0,
+        v0_c_err: loc.v0_err,
+        vn_c: loc.v0 * s,
+        vn_c_err: loc.v0_err * s,
+        specific_energy_c: 0.5 * loc.v0 * loc.v0,
+        specific_energy_c_err: loc.v0 * loc.v0_err,
+        runs: runs.len(),
+        grid_points: grid.len(),
+        replicates: loc.replicates,
+        failed: loc.failed,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A synthetic sweep: v0 = 50..=600 step 50, five seeds, with a peak of m_2nd
+    /// (a log-normal bump centred at `vc`), a sigmoid m_max falling with its steepest
+    /// point at `vc` in ln v0, and Gaussian noise of sd `noise`.
+    fn sweep(vc: f64, noise: f64, seed: u64) -> Vec<CriticalRun> {
+        let mut rs = Resampler::new(seed);
+        let mut runs = Vec::new();
+        for i in 1..=12 {
+            let v0 = 50.0 * i as f64;
+            let z = (v0 / vc).ln() / 0.35;
+            for _ in 0..5 {
+                let m_2nd = 0.25 * (-0.5 * z * z).exp() + noise * rs.normal();
+                let m_max = 1.0 / (1.0 + (v0 / vc).powi(3)) + noise * rs.normal();
+                let m2 = 0.1 * (-0.5 * (z / 1.2).powi(2)).exp() + 0.4 * noise * rs.normal();
+                runs.push(CriticalRun {
+                    v0,
+                    m_max,
+                    m_2nd,
+                    m2_over_m1: m2,
+                });
+            }
+        }
+        runs
+    }
+
+    #[test]
+    fn peak_between_grid_points_is_recovered() {
+        // True peak at 257 cm/s, between the grid points 250 and 300.
+        let runs = sweep(257.0, 0.01, 5);
+        let opts = LocateOptions::default();
+        for method in [
+            CriticalMethod::SecondLargestPeak,
+            CriticalMethod::AverageMassPeak,
+        ] {
+            let c = critical_point(&runs, 90.0, method, &opts).unwrap();
+            println!(
+                "{}: v0_c = {:.1} +- {:.1} cm/s (failed {}/{})",
+                method.name(),
+                c.v0_c,
+                c.v0_c_err,
+                c.failed,
+                c.replicates
+            );
+            // A 5-point parabola on a log-normal bump is nearly unbiased here.
+            assert!((c.v0_c - 257.0).abs() < 3.0 * c.v0_c_err + 4.0, "{c:?}");
+            assert!((c.v0_c - 257.0).abs() < 15.0, "{c:?}");
+            assert!(c.v0_c_err > 0.0 && c.v0_c_err < 30.0);
+        }
+    }
+
+    #[test]
+    fn inflection_between_grid_points_is_recovered() {
+        let runs = sweep(231.0, 0.01, 9);
+        let c = critical_point(
+            &runs,
+            90.0,
+            CriticalMethod::LargestInflection,
+            &LocateOptions::default(),
+        )
+        .unwrap();
+        println!(
+            "mmax_inflection: v0_c = {:.1} +- {:.1} cm/s",
+            c.v0_c, c.v0_c_err
+        );
+        assert!((c.v0_c - 231.0).abs() < 3.0 * c.v0_c_err + 4.0, "{c:?}");
+        assert!((c.v0_c - 231.0).abs() < 15.0, "{c:?}");
+    }
+
+    #[test]
+    fn noiseless_parabola_is_exact_and_scales_to_vn() {
+        // A curve that is exactly a parabola in v0: the 5-point fit finds its vertex.
+        let grid: Vec<CriticalRun> = (1..=9)
+            .map(|i| {
+                let v0 = 100.0 * i as f64;
+                CriticalRun {
+                    v0,
+                    m_max: 0.0,
+                    m_2nd: 1.0 - ((v0 - 437.0) / 300.0).powi(2),
+                    m2_over_m1: 0.0,
+                }
+            })
+            .collect();
+        let opts = LocateOptions {
+            axis: Axis::Linear,
+            ..LocateOptions::default()
+        };
+        let c = critical_point(&grid, 60.0, CriticalMethod::SecondLargestPeak, &opts).unwrap();
+        assert!((c.v0_c - 437.0).abs() < 1e-9, "{c:?}");
+        assert!((c.vn_c - 437.0 * 60f64.to_radians().sin()).abs() < 1e-9);
+        assert!((c.specific_energy_c - 0.5 * 437.0 * 437.0).abs() < 1e-6);
+        // One seed per point: the bootstrap cannot move it.
+        assert_eq!(c.v0_c_err, 0.0);
+    }
+
+    #[test]
+    fn peak_on_the_edge_is_not_bracketed() {
+        let runs = sweep(700.0, 0.0, 1);
+        let e = critical_point(
+            &runs,
+            90.0,
+            CriticalMethod::SecondLargestPeak,
+            &LocateOptions::default(),
+        );
+        assert!(
+            matches!(e, Err(AnalysisError::NotBracketed { .. })),
+            "{e:?}"
+        );
+    }
+
+    #[test]
+    fn bootstrap_error_shrinks_with_less_noise() {
+        let noisy = critical_point(
+            &sweep(257.0, 0.03, 2),
+            90.0,
+            CriticalMethod::SecondLargestPeak,
+            &LocateOptions::default(),
+        )
+        .unwrap();
+        let quiet = critical_point(
+            &sweep(257.0, 0.003, 2),
+            90.0,
+            CriticalMethod::SecondLargestPeak,
+            &LocateOptions::default(),
+        )
+        .unwrap();
+        println!(
+            "error at noise 0.03: {:.2}, at 0.003: {:.2}",
+            noisy.v0_c_err, quiet.v0_c_err
+        );
+        assert!(quiet.v0_c_err < noisy.v0_c_err / 3.0);
+    }
+}
