@@ -16,7 +16,8 @@
 //! one. It uses every fragment (no binning, no bin-width choice), compares whole
 //! distributions (widths show up in the tails, which the weighting stresses), is
 //! invariant to a common rescaling of u (so it has no trivial minimum), and costs
-//! O(N log N). Under a perfect collapse its expectation is k - 1 for k groups.
+//! O(N k) per evaluation (the groups are sorted once). Under a perfect collapse its
+//! expectation is k - 1 for k groups.
 //!
 //! Optimisation: a grid over the exponent (`exponent_range`, `grid_points`), with
 //! lambda started from a least-squares fit of the group means `<v> = -lambda p`, then
@@ -114,27 +115,56 @@ struct Flat<'a> {
 /// The collapse measure A^2 (module docs) of `groups` (control, values) rescaled with
 /// `exponent` and `shift`; about k - 1 for k groups that collapse perfectly.
 pub fn collapse_measure(groups: &[(f64, &[f64])], exponent: f64, shift: f64) -> f64 {
+    let sorted: Vec<(f64, Vec<f64>)> = groups
+        .iter()
+        .map(|(p, v)| {
+            let mut v = v.to_vec();
+            v.sort_unstable_by(f64::total_cmp);
+            (*p, v)
+        })
+        .collect();
+    let views: Vec<(f64, &[f64])> = sorted.iter().map(|(p, v)| (*p, v.as_slice())).collect();
+    measure_sorted(&views, exponent, shift)
+}
+
+/// [`collapse_measure`] for groups whose values are sorted ascending. The rescaling
+/// is increasing within a group (p^-a > 0), so the pooled order is a k-way merge of
+/// the groups: O(N k) per evaluation, no sort.
+fn measure_sorted(groups: &[(f64, &[f64])], exponent: f64, shift: f64) -> f64 {
+    let k = groups.len();
     let total: usize = groups.iter().map(|g| g.1.len()).sum();
-    let mut pooled: Vec<(f64, u32)> = Vec::with_capacity(total);
-    for (j, (p, values)) in groups.iter().enumerate() {
-        let scale = p.powf(-exponent);
-        let offset = shift * p;
-        pooled.extend(values.iter().map(|v| ((v + offset) * scale, j as u32)));
-    }
-    pooled.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+    let scale: Vec<f64> = groups.iter().map(|g| g.0.powf(-exponent)).collect();
+    let offset: Vec<f64> = groups.iter().map(|g| shift * g.0).collect();
     let sizes: Vec<f64> = groups.iter().map(|g| g.1.len() as f64).collect();
-    let mut counts = vec![0.0f64; groups.len()];
+    let mut next = vec![0usize; k];
+    let mut head: Vec<f64> = (0..k)
+        .map(|j| {
+            groups[j]
+                .1
+                .first()
+                .map_or(f64::INFINITY, |v| (v + offset[j]) * scale[j])
+        })
+        .collect();
     let n = total as f64;
     // With c_j of group j among the first l pooled values and S = sum_j c_j^2 / n_j,
     // sum_j (N c_j - l n_j)^2 / n_j = N (N S - l^2).
     let mut s = 0.0;
     let mut a2 = 0.0;
-    for (l, &(_, j)) in pooled.iter().enumerate().take(total.saturating_sub(1)) {
-        let j = j as usize;
-        let c = counts[j];
+    for l in 1..total {
+        let mut j = 0;
+        for i in 1..k {
+            if head[i] < head[j] {
+                j = i;
+            }
+        }
+        let c = next[j] as f64;
         s += (2.0 * c + 1.0) / sizes[j];
-        counts[j] = c + 1.0;
-        let l = (l + 1) as f64;
+        next[j] += 1;
+        head[j] = groups[j]
+            .1
+            .get(next[j])
+            .map_or(f64::INFINITY, |v| (v + offset[j]) * scale[j]);
+        let l = l as f64;
         a2 += (n * s - l * l) / (l * (n - l));
     }
     a2
@@ -152,7 +182,11 @@ pub fn collapse(
         .iter()
         .map(|g| Flat {
             p: g.control,
-            values: g.runs.iter().flatten().copied().collect(),
+            values: {
+                let mut v: Vec<f64> = g.runs.iter().flatten().copied().collect();
+                v.sort_unstable_by(f64::total_cmp);
+                v
+            },
             runs: &g.runs,
         })
         .filter(|f| !f.values.is_empty())
@@ -221,7 +255,7 @@ pub fn collapse(
         .map(|i| {
             let mut x = start.clone();
             x[0] = lo + da * i as f64;
-            let m = collapse_measure(&views, x[0], shift_of(&x));
+            let m = measure_sorted(&views, x[0], shift_of(&x));
             (x, m)
         })
         .min_by(|a, b| a.1.total_cmp(&b.1))
@@ -232,7 +266,7 @@ pub fn collapse(
         ScalingForm::ShiftScale => vec![da, lambda_step],
     };
     let refine = |views: &[(f64, &[f64])], x0: &[f64], steps: &[f64]| {
-        let obj = |x: &[f64]| collapse_measure(views, x[0], shift_of(x));
+        let obj = |x: &[f64]| measure_sorted(views, x[0], shift_of(x));
         let first = nelder_mead(obj, x0, steps, 1e-4, 600);
         let small: Vec<f64> = steps.iter().map(|s| 0.2 * s).collect();
         nelder_mead(obj, &first.x, &small, 1e-4, 600)
@@ -243,11 +277,12 @@ pub fn collapse(
         let resampled: Vec<(f64, Vec<f64>)> = flat
             .iter()
             .map(|f| {
-                let values = if f.runs.len() >= 2 {
+                let mut values: Vec<f64> = if f.runs.len() >= 2 {
                     rs.resample(f.runs).into_iter().flatten().collect()
                 } else {
                     rs.resample(&f.values)
                 };
+                values.sort_unstable_by(f64::total_cmp);
                 (f.p, values)
             })
             .collect();
@@ -255,7 +290,10 @@ pub fn collapse(
             return None;
         }
         let views: Vec<(f64, &[f64])> = resampled.iter().map(|(p, v)| (*p, v.as_slice())).collect();
-        let m = refine(&views, &best.x, &steps);
+        // One simplex pass from the estimate (half steps) suffices for a replicate.
+        let half: Vec<f64> = steps.iter().map(|s| 0.5 * s).collect();
+        let obj = |x: &[f64]| measure_sorted(&views, x[0], shift_of(x));
+        let m = nelder_mead(obj, &best.x, &half, 1e-3, 300);
         let inside = m.x[0] > lo - (hi - lo) && m.x[0] < hi + (hi - lo);
         inside.then_some(m.x)
     })?;

@@ -310,18 +310,22 @@ pub struct MleFit {
     pub gof_failed: usize,
 }
 
-/// The tail fit at one m_min: (tau, KS distance).
-fn fit_tail(tail: &[f64], ln_sum: f64, m_min: f64) -> Option<(f64, f64)> {
-    let n = tail.len() as f64;
-    let s = ln_sum - n * m_min.ln();
+/// The tail fit at one m_min from the logarithms of the ascending tail masses:
+/// (tau, KS distance). Gives up (`None`) as soon as the distance exceeds `bound`.
+fn fit_tail(ln_tail: &[f64], ln_sum: f64, ln_m_min: f64, bound: f64) -> Option<(f64, f64)> {
+    let n = ln_tail.len() as f64;
+    let s = ln_sum - n * ln_m_min;
     if s.is_nan() || s <= 0.0 {
         return None;
     }
     let tau = 1.0 + n / s;
     let mut d: f64 = 0.0;
-    for (j, &m) in tail.iter().enumerate() {
-        let p = 1.0 - (m / m_min).powf(1.0 - tau);
+    for (j, &lm) in ln_tail.iter().enumerate() {
+        let p = 1.0 - ((1.0 - tau) * (lm - ln_m_min)).exp();
         d = d.max((j + 1) as f64 / n - p).max(p - j as f64 / n);
+        if d > bound {
+            return None;
+        }
     }
     Some((tau, d))
 }
@@ -329,16 +333,17 @@ fn fit_tail(tail: &[f64], ln_sum: f64, m_min: f64) -> Option<(f64, f64)> {
 /// (tau, m_min, index of m_min in `sorted`, KS distance) for ascending `sorted`.
 fn fit_sorted(sorted: &[f64], opts: &MleOptions) -> Option<(f64, f64, usize, f64)> {
     let n = sorted.len();
+    let ln: Vec<f64> = sorted.iter().map(|m| m.ln()).collect();
     let mut suffix = vec![0.0; n + 1];
     for i in (0..n).rev() {
-        suffix[i] = suffix[i + 1] + sorted[i].ln();
+        suffix[i] = suffix[i + 1] + ln[i];
     }
     if let Some(m_min) = opts.m_min {
         let i = sorted.partition_point(|&m| m < m_min);
         if n - i < opts.min_tail.max(2) {
             return None;
         }
-        let (tau, d) = fit_tail(&sorted[i..], suffix[i], m_min)?;
+        let (tau, d) = fit_tail(&ln[i..], suffix[i], m_min.ln(), f64::INFINITY)?;
         return Some((tau, m_min, i, d));
     }
     let floor = opts.m_min_floor.unwrap_or(f64::NEG_INFINITY);
@@ -352,12 +357,17 @@ fn fit_sorted(sorted: &[f64], opts: &MleOptions) -> Option<(f64, f64, usize, f64
         candidates = (0..k).map(|j| candidates[j * (c - 1) / (k - 1)]).collect();
         candidates.dedup();
     }
-    candidates
-        .into_iter()
-        .filter_map(|i| {
-            fit_tail(&sorted[i..], suffix[i], sorted[i]).map(|(t, d)| (t, sorted[i], i, d))
-        })
-        .min_by(|a, b| a.3.total_cmp(&b.3))
+    // Branch and bound: a candidate's KS scan stops once it is worse than the best.
+    let mut best: Option<(f64, f64, usize, f64)> = None;
+    for i in candidates {
+        let bound = best.map_or(f64::INFINITY, |b| b.3);
+        if let Some((tau, d)) = fit_tail(&ln[i..], suffix[i], ln[i], bound) {
+            if d < bound {
+                best = Some((tau, sorted[i], i, d));
+            }
+        }
+    }
+    best
 }
 
 /// Estimates tau by maximum likelihood with m_min from the KS distance, and the
