@@ -1,2 +1,47 @@
-//! Simulator step benchmark (being built).
-fn main() {}
+//! Simulator step benchmark: polygon-steps per second, one thread, for R = 10, 20 and
+//! 30 cm discs (a = 1 cm) during the impact (v0 = 250 cm/s, normal), measured from
+//! the first contact with the plate on. Run with `cargo bench --bench step`; pass
+//! `-- --steps N` to change the number of timed steps per radius (default 3000).
+
+use std::time::Instant;
+
+use shatter::sim::{Params, World};
+
+fn main() {
+    let mut steps: u64 = 3000;
+    let args: Vec<String> = std::env::args().collect();
+    if let Some(k) = args.iter().position(|a| a == "--steps") {
+        steps = args
+            .get(k + 1)
+            .and_then(|s| s.parse().ok())
+            .unwrap_or(steps);
+    }
+    println!("radius_cm polygons beams dt_s steps seconds polygon_steps_per_second");
+    for radius in [10.0, 20.0, 30.0] {
+        let p = Params {
+            radius,
+            v0: 250.0,
+            ..Params::default()
+        };
+        let mut w = World::new(&p).expect("valid parameters");
+        while !w.touching {
+            w.step();
+        }
+        // Into the impact: the compression wave has entered the disc.
+        for _ in 0..200 {
+            w.step();
+        }
+        let start = Instant::now();
+        for _ in 0..steps {
+            w.step();
+        }
+        let secs = start.elapsed().as_secs_f64();
+        println!(
+            "{radius} {} {} {:.3e} {steps} {secs:.3} {:.3e}",
+            w.len(),
+            w.disc.beams.len(),
+            w.dt,
+            w.len() as f64 * steps as f64 / secs
+        );
+    }
+}

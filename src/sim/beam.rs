@@ -4,7 +4,8 @@
 //! With the chord `d = x_j - x_i`, `l = |d|`, `e_t = d / l`, `e_n` = `e_t` turned by
 //! +90 degrees, the chord rotation `dphi` since the start and the body rotations
 //! `psi`: `eps = (l - l0) / l0`, `theta_i = psi_i - dphi`, `theta_j = psi_j - dphi`
-//! (wrapped to (-pi, pi]). The force on i is `E_b w eps e_t - 6 E_b I / (l0 l)
+//! (wrapped to (-pi, pi]; computed as the angle from the chord to the initial chord
+//! carried along by each body). The force on i is `E_b w eps e_t - 6 E_b I / (l0 l)
 //! (theta_i + theta_j) e_n` (opposite on j) and the torques are
 //! `-(E_b I / l0)(4 theta_i + 2 theta_j)`, `-(E_b I / l0)(2 theta_i + 4 theta_j)`.
 //! These are minus the gradient of the elastic energy
@@ -34,28 +35,41 @@ pub struct BeamLoad {
     pub e_t: Vec2,
 }
 
-/// Wraps an angle to (-pi, pi].
+/// Angle from unit vector `a` to unit vector `b`, rad, in (-pi, pi]. Intact beams
+/// turn by a few degrees at most, so the common case is a short odd series of atan
+/// (|x| < 0.1: error below 1e-12); larger angles go to `atan2`.
 #[inline(always)]
-pub fn wrap(a: f64) -> f64 {
-    use std::f64::consts::PI;
-    if a > -PI && a <= PI {
-        a
+fn angle_between(a: Vec2, b: Vec2) -> f64 {
+    let s = a.x * b.y - a.y * b.x;
+    let c = a.dot(&b);
+    if c > 0.0 && s.abs() < 0.1 * c {
+        let x = s / c;
+        let x2 = x * x;
+        x * (1.0 - x2 * (1.0 / 3.0 - x2 * (1.0 / 5.0 - x2 * (1.0 / 7.0 - x2 * (1.0 / 9.0)))))
     } else {
-        a - 2.0 * PI * ((a - PI) / (2.0 * PI)).ceil()
+        s.atan2(c)
     }
 }
 
-/// Evaluates beam `b`. `d` = x_j - x_i, cm; `psi_i`, `psi_j` = body rotations since
-/// the start, rad; `modulus` E_b, dyn/cm^2.
+/// Evaluates beam `b`. `d` = x_j - x_i, cm; `rot_i`, `rot_j` = (cos, sin) of the
+/// body rotations since the start; `modulus` E_b, dyn/cm^2.
 #[inline(always)]
-pub fn beam_load(b: &Beam, d: Vec2, psi_i: f64, psi_j: f64, modulus: f64) -> BeamLoad {
-    let (dir0, l0, width, inertia) = (b.dir0, b.l0, b.width, b.inertia);
+pub fn beam_load(
+    b: &Beam,
+    d: Vec2,
+    rot_i: (f64, f64),
+    rot_j: (f64, f64),
+    modulus: f64,
+) -> BeamLoad {
+    let (l0, width, inertia) = (b.l0, b.width, b.inertia);
     let l = d.norm();
     let e_t = d / l;
     let e_n = Vec2::new(-e_t.y, e_t.x);
-    let dphi = (dir0.x * e_t.y - dir0.y * e_t.x).atan2(dir0.dot(&e_t));
-    let theta_i = wrap(psi_i - dphi);
-    let theta_j = wrap(psi_j - dphi);
+    // The initial chord carried along by each body; theta = angle from the chord to it.
+    let turn =
+        |(c, s): (f64, f64)| Vec2::new(c * b.dir0.x - s * b.dir0.y, s * b.dir0.x + c * b.dir0.y);
+    let theta_i = angle_between(e_t, turn(rot_i));
+    let theta_j = angle_between(e_t, turn(rot_j));
     let eps = (l - l0) / l0;
     let k_bend = modulus * inertia / l0;
     let axial = modulus * width * eps;
@@ -110,8 +124,12 @@ mod tests {
         }
     }
 
+    fn rot(a: f64) -> (f64, f64) {
+        (a.cos(), a.sin())
+    }
+
     fn load(d: Vec2, pi: f64, pj: f64) -> BeamLoad {
-        beam_load(&beam(Vec2::new(1.0, 0.0), 1.0), d, pi, pj, E)
+        beam_load(&beam(Vec2::new(1.0, 0.0), 1.0), d, rot(pi), rot(pj), E)
     }
 
     #[test]
@@ -152,10 +170,10 @@ mod tests {
         let xj = Vec2::new(1.05, 0.3);
         let (pi, pj) = (0.01, -0.02);
         let f = |xi: Vec2, xj: Vec2, pi: f64, pj: f64| {
-            let b = beam_load(&bm, xj - xi, pi, pj, E);
+            let b = beam_load(&bm, xj - xi, rot(pi), rot(pj), E);
             beam_energy(&bm, &b, E)
         };
-        let b = beam_load(&bm, xj - xi, pi, pj, E);
+        let b = beam_load(&bm, xj - xi, rot(pi), rot(pj), E);
         let h = 1e-7;
         let gx = (f(xi + Vec2::new(h, 0.0), xj, pi, pj) - f(xi - Vec2::new(h, 0.0), xj, pi, pj))
             / (2.0 * h);
@@ -193,10 +211,17 @@ mod tests {
     }
 
     #[test]
-    fn wrap_range() {
+    fn angles_wrap_and_series_matches_atan2() {
         use std::f64::consts::PI;
-        assert!((wrap(3.0 * PI) - PI).abs() < 1e-12);
-        assert!((wrap(-PI) - PI).abs() < 1e-12);
-        assert!((wrap(0.1 + 4.0 * PI) - 0.1).abs() < 1e-12);
+        let e = Vec2::new(1.0, 0.0);
+        for k in -2000..=2000 {
+            let t = k as f64 * 1e-3 * PI;
+            let got = angle_between(e, Vec2::new(t.cos(), t.sin()));
+            let want = t.sin().atan2(t.cos());
+            assert!((got - want).abs() < 1e-12, "{t}: {got} vs {want}");
+        }
+        // A body turned by a full turn plus a little: theta is the little.
+        let b = load(Vec2::new(1.0, 0.0), 2.0 * PI + 0.01, 0.0);
+        assert!((b.theta_i - 0.01).abs() < 1e-12);
     }
 }

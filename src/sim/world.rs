@@ -60,6 +60,7 @@ pub struct World {
     pos: Vec<Vec2>,
     vel: Vec<Vec2>,
     psi: Vec<f64>,
+    rot: Vec<(f64, f64)>,
     omega: Vec<f64>,
     verts: Vec<Vec2>,
     // Accumulated loads.
@@ -202,6 +203,7 @@ impl World {
             pos: vec![Vec2::zeros(); n],
             vel: vec![Vec2::zeros(); n],
             psi: vec![0.0; n],
+            rot: vec![(1.0, 0.0); n],
             omega: vec![0.0; n],
             force: vec![Vec2::zeros(); n],
             torque: vec![0.0; n],
@@ -261,6 +263,7 @@ impl World {
             self.psi[i] = p[0];
             self.omega[i] = p[1] * inv_dt;
             let (s, co) = p[0].sin_cos();
+            self.rot[i] = (co, s);
             let (a, b) = (self.vstart[i] as usize, self.vstart[i + 1] as usize);
             for k in a..b {
                 let l = self.local[k];
@@ -330,7 +333,7 @@ impl World {
                 continue;
             }
             let (i, j) = (b.i as usize, b.j as usize);
-            let load = beam_load(b, self.pos[j] - self.pos[i], self.psi[i], self.psi[j], eb);
+            let load = beam_load(b, self.pos[j] - self.pos[i], self.rot[i], self.rot[j], eb);
             if p.breaking && break_measure(&load, p.eps_th, theta_th, p.tension_only) >= 1.0 {
                 self.broken[k] = true;
                 self.e_broken += beam_energy(b, &load, eb);
@@ -447,7 +450,7 @@ impl World {
                 continue;
             }
             let (i, j) = (b.i as usize, b.j as usize);
-            let load = beam_load(b, self.pos[j] - self.pos[i], self.psi[i], self.psi[j], eb);
+            let load = beam_load(b, self.pos[j] - self.pos[i], self.rot[i], self.rot[j], eb);
             e.beams += beam_energy(b, &load, eb);
         }
         for k in 0..self.neighbors.pairs.len() {
