@@ -1,1 +1,13 @@
-//! Campaign specs: parsing and validation, expansion into jobs, job keys, partitions.
+//! Campaigns: a spec file (TOML, or JSON by extension) is parsed and validated
+//! ([`spec`]), expanded into fully resolved jobs ([`expand`]), each identified by a
+//! stable key ([`key`]); [`partition`] splits the jobs into shards by key.
+
+pub mod expand;
+pub mod key;
+pub mod partition;
+pub mod spec;
+
+pub use expand::{load, Campaign, Job};
+pub use key::job_key;
+pub use partition::{Shard, ShardParseError};
+pub use spec::{Spec, SpecError, Sweep, Velocity};

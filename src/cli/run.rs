@@ -1,10 +1,132 @@
-//! `shatter run` (being built).
+//! `shatter run SPEC`: registers the campaign, returns stale claims to pending, and runs
+//! the pending jobs (of one shard, with `--shard K/N`) on a worker pool. Resumable:
+//! kill it at any time and run it again.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+
+use super::ExitError;
+use crate::campaign::{self, Shard};
+use crate::runner::{self, Progress, RunConfig};
+use crate::sim::{simulate, RunOptions};
+use crate::store::{Store, Worker};
 
 /// Arguments of `shatter run`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// The campaign spec (TOML, or JSON by extension).
+    pub spec: PathBuf,
+    /// The database.
+    #[arg(long, default_value = "shatter.sqlite")]
+    pub db: PathBuf,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+    pub jobs: Option<u32>,
+    /// Run only shard K of N (1 <= K <= N), a partition by job key.
+    #[arg(long, value_name = "K/N")]
+    pub shard: Option<Shard>,
+    /// Re-run the campaign's failed jobs too.
+    #[arg(long)]
+    pub retry_failed: bool,
+}
 
 /// Runs `shatter run`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`shatter run` is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let campaign = campaign::load(&args.spec)?;
+    let db = args.db.display().to_string();
+    let stop = runner::signals::install().context("installing the signal handlers")?;
+    let mut store = Store::open(&args.db).with_context(|| format!("opening {db}"))?;
+    let new = store.register(&campaign).with_context(|| format!("{db}: registering the campaign"))?;
+    let me = Worker::current();
+    let reclaimed = store.reclaim_stale(&me).with_context(|| format!("{db}: reclaiming stale jobs"))?;
+    let shard = args.shard.unwrap_or(Shard::ALL);
+    let jobs: Vec<_> = campaign
+        .jobs
+        .iter()
+        .filter(|j| shard.contains(&j.key))
+        .cloned()
+        .collect();
+    let keys: Vec<String> = jobs.iter().map(|j| j.key.clone()).collect();
+    let retried = if args.retry_failed {
+        store.retry_failed(&keys).with_context(|| format!("{db}: re-queuing failed jobs"))?
+    } else {
+        0
+    };
+    let states = store.states(&keys)?;
+    let count = |s: crate::store::JobState| states.values().filter(|&&x| x == s).count();
+    use crate::store::JobState::*;
+    let (pending, done, failed) = (count(Pending), count(Done), count(Failed));
+    let name = &campaign.spec.name;
+    let shard_note = if shard.count > 1 {
+        format!(" (shard {shard}: {} of {})", jobs.len(), campaign.jobs.len())
+    } else {
+        String::new()
+    };
+    println!(
+        "campaign {name}: {} jobs{shard_note}, {new} new; {done} done, {pending} to run, {failed} failed{}",
+        jobs.len(),
+        if failed > 0 { " (use --retry-failed to re-run them)" } else { "" }
+    );
+    if reclaimed > 0 {
+        println!("returned {reclaimed} stale running job(s) to pending");
+    }
+    if retried > 0 {
+        println!("re-queued {retried} failed job(s)");
+    }
+
+    let cfg = RunConfig {
+        threads: args.jobs.map_or(RunConfig::default().threads, |n| n as usize),
+        ..RunConfig::default()
+    };
+    let mut progress = Progress::new(pending);
+    let summary = runner::run(
+        store,
+        &jobs,
+        &me,
+        &cfg,
+        |p| simulate(p, &RunOptions::default()),
+        &mut progress,
+        &stop,
+    )
+    .with_context(|| format!("{db}: running {name}"))?;
+    progress.finish();
+
+    let s = &summary;
+    let overhead = if s.sim_seconds > 0.0 {
+        format!(
+            " ({:.2} % of simulation time)",
+            100.0 * (s.write_seconds + s.claim_seconds) / s.sim_seconds
+        )
+    } else {
+        String::new()
+    };
+    println!(
+        "{} done, {} failed{} in {:.1} s with {} thread(s); simulation {:.1} s, store {:.3} s writing + {:.3} s claiming{overhead}",
+        s.done,
+        s.failed,
+        if s.lost > 0 { format!(", {} lost to another process", s.lost) } else { String::new() },
+        s.wall_seconds,
+        cfg.threads,
+        s.sim_seconds,
+        s.write_seconds,
+        s.claim_seconds,
+    );
+    if s.interrupted {
+        return Err(ExitError {
+            code: super::EXIT_INTERRUPTED,
+            message: format!(
+                "interrupted: {} in-flight job(s) returned to pending; run again to resume",
+                s.released
+            ),
+        }
+        .into());
+    }
+    if s.failed > 0 {
+        anyhow::bail!(
+            "{} job(s) failed (see `shatter status {name}`; `--retry-failed` re-runs them)",
+            s.failed
+        );
+    }
+    Ok(())
 }

@@ -1,1 +1,11 @@
-//! The worker pool: runs jobs with the simulator and hands results to the single writer.
+//! The worker pool that runs a campaign's pending jobs: [`pool`] claims jobs and runs
+//! them on rayon threads, [`writer`] is the one thread that owns the write
+//! connection, [`progress`] reports, [`signals`] turns SIGINT/SIGTERM into a stop flag.
+
+pub mod pool;
+pub mod progress;
+pub mod signals;
+pub mod writer;
+
+pub use pool::{run, Outcome, RunConfig, Summary};
+pub use progress::{JobEvent, Observer, Progress};

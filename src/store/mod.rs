@@ -1,1 +1,10 @@
-//! The SQLite result store: open, pragmas, migrations, claiming jobs, writing results.
+//! The SQLite result store: opening with the pragmas and migrations ([`db`]),
+//! registering campaigns and claiming jobs ([`jobs`]), writing results ([`results`]).
+//! The schema is the SQL interface users query (`migrations/`, DESIGN.md "Store").
+
+pub mod db;
+pub mod jobs;
+pub mod results;
+
+pub use db::{schema_version, Store, StoreError, SCHEMA_VERSION};
+pub use jobs::{CampaignCounts, JobState, Worker};

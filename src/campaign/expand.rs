@@ -1,0 +1,183 @@
+//! Expansion of a checked spec into jobs: every combination of radius, theta, velocity
+//! and seed becomes one fully resolved [`Params`] with its key. Every job is validated
+//! here, so that nothing is written for a spec that cannot run in full.
+
+use std::path::Path;
+
+use serde_json::{Map, Value};
+
+use super::key::job_key;
+use super::spec::{tidy, Spec, SpecError, Velocity};
+use crate::sim::{Params, SimError, IMPACT_KEYS};
+
+/// One job: a resolved parameter set and its key.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Job {
+    /// blake3 hex of the canonical parameters and model version.
+    pub key: String,
+    /// Every parameter.
+    pub params: Params,
+}
+
+/// A spec with its jobs, ready to be registered in the store.
+#[derive(Debug, Clone)]
+pub struct Campaign {
+    /// The spec file, as given.
+    pub file: String,
+    /// The checked spec.
+    pub spec: Spec,
+    /// The identity of the campaign's model: its explicit `[model]` and `[output]`
+    /// settings, resolved, as canonical JSON. A name may only be reused with the same.
+    pub model_json: String,
+    /// The jobs, in sweep order (radius, theta, velocity, seed).
+    pub jobs: Vec<Job>,
+}
+
+/// Reads, checks and expands the spec in `path`.
+pub fn load(path: &Path) -> Result<Campaign, SpecError> {
+    let spec = Spec::load(path)?;
+    Campaign::new(path.display().to_string(), spec)
+}
+
+impl Campaign {
+    /// Expands `spec` (read from `file`) and validates every job.
+    pub fn new(file: String, spec: Spec) -> Result<Campaign, SpecError> {
+        let base = spec.base_params();
+        let err = |key: String, reason: String| SpecError::Invalid {
+            file: file.clone(),
+            key,
+            reason,
+        };
+        let (velocities, is_vn) = match &spec.sweep.velocity {
+            Velocity::V0(v) => (v, false),
+            Velocity::Vn(v) => (v, true),
+        };
+        let mut jobs = Vec::with_capacity(spec.job_count());
+        let mut seen = std::collections::HashSet::new();
+        for &radius in &spec.sweep.radius {
+            for &theta in &spec.sweep.theta {
+                for &v in velocities {
+                    let v0 = if is_vn {
+                        tidy(v / theta.to_radians().sin())
+                    } else {
+                        v
+                    };
+                    for &seed in &spec.sweep.seeds {
+                        let mut p = base.clone();
+                        p.radius = radius;
+                        p.theta = theta;
+                        p.v0 = v0;
+                        p.seed = seed;
+                        p.validate().map_err(|e| {
+                            let (key, reason) = match e {
+                                SimError::InvalidParam { key, reason } => (key, reason),
+                                other => ("model".to_string(), other.to_string()),
+                            };
+                            let section = if key == "v0" && is_vn {
+                                "sweep.vn".to_string()
+                            } else if IMPACT_KEYS.contains(&key.as_str()) {
+                                format!("sweep.{key}")
+                            } else if key == "series_every" {
+                                "output.series_every".to_string()
+                            } else {
+                                format!("model.{key}")
+                            };
+                            let at = format!("radius = {radius}, theta = {theta}, v0 = {v0}, seed = {seed}");
+                            err(section, format!("{reason} (job {at})"))
+                        })?;
+                        let key = job_key(&p);
+                        // Distinct sweep values give distinct keys, except when two
+                        // v_n at different angles meet on one v0: keep each key once.
+                        if seen.insert(key.clone()) {
+                            jobs.push(Job { key, params: p });
+                        }
+                    }
+                }
+            }
+        }
+        let all = base.to_json();
+        let mut model = Map::new();
+        for k in spec.model.keys() {
+            if let Some(v) = all.get(k) {
+                model.insert(k.clone(), v.clone());
+            }
+        }
+        if spec.series_every.is_some() {
+            model.insert("series_every".into(), Value::from(base.series_every));
+        }
+        Ok(Campaign {
+            file,
+            spec,
+            model_json: Value::Object(model).to_string(),
+            jobs,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn campaign(text: &str) -> Result<Campaign, String> {
+        let spec = Spec::parse(text, Path::new("c.toml")).map_err(|e| e.to_string())?;
+        Campaign::new("c.toml".into(), spec).map_err(|e| e.to_string())
+    }
+
+    const SPEC: &str = r#"
+name = "c"
+[model]
+polygon_size = 1
+eps_th = 0.007
+[sweep]
+radius = [4, 5]
+v0 = [100, 200, 300]
+theta = [90]
+seeds = 2
+[output]
+series_every = 20
+"#;
+
+    #[test]
+    fn expands_every_combination_in_order() {
+        let c = campaign(SPEC).unwrap();
+        assert_eq!(c.jobs.len(), 12);
+        let first = &c.jobs[0].params;
+        assert_eq!((first.radius, first.v0, first.seed), (4.0, 100.0, 1));
+        assert_eq!(first.eps_th, 0.007);
+        assert_eq!(first.series_every, 20);
+        let last = &c.jobs[11].params;
+        assert_eq!((last.radius, last.v0, last.seed), (5.0, 300.0, 2));
+        let keys: std::collections::HashSet<_> = c.jobs.iter().map(|j| &j.key).collect();
+        assert_eq!(keys.len(), 12);
+        assert_eq!(c.model_json, r#"{"eps_th":0.007,"polygon_size":1.0,"series_every":20}"#);
+    }
+
+    #[test]
+    fn extending_seeds_keeps_the_old_keys() {
+        let a = campaign(SPEC).unwrap();
+        let b = campaign(&SPEC.replace("seeds = 2", "seeds = 3")).unwrap();
+        let old: std::collections::HashSet<_> = a.jobs.iter().map(|j| j.key.clone()).collect();
+        let new: Vec<_> = b.jobs.iter().filter(|j| !old.contains(&j.key)).collect();
+        assert_eq!(new.len(), 6);
+        assert!(new.iter().all(|j| j.params.seed == 3));
+        assert_eq!(a.model_json, b.model_json);
+    }
+
+    #[test]
+    fn vn_sets_v0_over_sin_theta() {
+        let c = campaign(&SPEC.replace("v0 = [100, 200, 300]", "vn = [100]").replace("theta = [90]", "theta = [90, 30]")).unwrap();
+        let v0: Vec<f64> = c.jobs.iter().map(|j| j.params.v0).collect();
+        assert_eq!(v0, vec![100.0, 100.0, 200.0, 200.0, 100.0, 100.0, 200.0, 200.0]);
+        for j in &c.jobs {
+            assert!((j.params.vn() - 100.0).abs() < 1e-6);
+        }
+    }
+
+    #[test]
+    fn job_validation_names_the_section() {
+        let e = campaign(&SPEC.replace("radius = [4, 5]", "radius = [1.5]")).unwrap_err();
+        assert!(e.starts_with("c.toml: sweep.radius: must be at least twice polygon_size"), "{e}");
+        let e = campaign(&SPEC.replace("eps_th = 0.007", "eps_th = -1")).unwrap_err();
+        assert!(e.starts_with("c.toml: model.eps_th: must be a positive number"), "{e}");
+    }
+}

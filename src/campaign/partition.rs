@@ -1,0 +1,170 @@
+//! Partitions of a campaign's jobs into shards, `K/N` (1 <= K <= N): a job belongs to
+//! shard `1 + h mod N`, where `h` is the first 8 bytes (little endian) of the blake3
+//! hash of its key. A pure function of the key, so every process, host and version
+//! of `shatter` agrees on it; `shatter slurm` and `shatter merge` rely on that.
+
+use std::fmt;
+use std::str::FromStr;
+
+use thiserror::Error;
+
+/// One shard of a partition: shard `index` (1-based) of `count`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Shard {
+    /// Which shard, 1..=count.
+    pub index: u32,
+    /// How many shards.
+    pub count: u32,
+}
+
+/// Why a `K/N` shard could not be parsed.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+pub enum ShardParseError {
+    /// Not of the form `K/N`.
+    #[error("expected K/N (e.g. 2/8), got {0:?}")]
+    Format(String),
+    /// K or N is not a positive integer.
+    #[error("{what} in {input:?} is not a positive integer")]
+    NotANumber {
+        /// `K` or `N`.
+        what: &'static str,
+        /// The whole input.
+        input: String,
+    },
+    /// N is zero.
+    #[error("the number of shards must be at least 1, got {0}")]
+    ZeroCount(u32),
+    /// K is outside 1..=N.
+    #[error("shard index must be between 1 and {count}, got {index}")]
+    IndexOutOfRange {
+        /// K.
+        index: u32,
+        /// N.
+        count: u32,
+    },
+}
+
+impl Shard {
+    /// The whole set (one shard).
+    pub const ALL: Shard = Shard { index: 1, count: 1 };
+
+    /// The shard (1-based) that a job key belongs to in a partition into `count` shards.
+    pub fn of_key(key: &str, count: u32) -> u32 {
+        let hash = blake3::hash(key.as_bytes());
+        let mut first = [0u8; 8];
+        first.copy_from_slice(&hash.as_bytes()[..8]);
+        let h = u64::from_le_bytes(first);
+        1 + (h % u64::from(count.max(1))) as u32
+    }
+
+    /// Whether the job with this key belongs to this shard.
+    pub fn contains(&self, key: &str) -> bool {
+        Shard::of_key(key, self.count) == self.index
+    }
+}
+
+impl FromStr for Shard {
+    type Err = ShardParseError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let (k, n) = s
+            .split_once('/')
+            .ok_or_else(|| ShardParseError::Format(s.to_string()))?;
+        let num = |x: &str, what| {
+            x.trim()
+                .parse::<u32>()
+                .map_err(|_| ShardParseError::NotANumber {
+                    what,
+                    input: s.to_string(),
+                })
+        };
+        let index = num(k, "K")?;
+        let count = num(n, "N")?;
+        if count == 0 {
+            return Err(ShardParseError::ZeroCount(count));
+        }
+        if index == 0 || index > count {
+            return Err(ShardParseError::IndexOutOfRange { index, count });
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+impl fmt::Display for Shard {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn parse_table() {
+        let ok: &[(&str, u32, u32)] = &[("1/1", 1, 1), ("2/8", 2, 8), ("8/8", 8, 8), (" 3 / 4", 3, 4)];
+        for &(s, k, n) in ok {
+            assert_eq!(s.parse::<Shard>(), Ok(Shard { index: k, count: n }), "{s}");
+        }
+        let bad: &[(&str, &str)] = &[
+            ("", "expected K/N"),
+            ("3", "expected K/N"),
+            ("a/4", "K in \"a/4\" is not a positive integer"),
+            ("1/b", "N in \"1/b\" is not a positive integer"),
+            ("-1/4", "K in"),
+            ("1/0", "at least 1"),
+            ("0/4", "between 1 and 4, got 0"),
+            ("5/4", "between 1 and 4, got 5"),
+            ("1/2/3", "N in"),
+        ];
+        for &(s, want) in bad {
+            let e = s.parse::<Shard>().unwrap_err().to_string();
+            assert!(e.contains(want), "{s:?}: {e:?} lacks {want:?}");
+        }
+    }
+
+    #[test]
+    fn display_round_trips() {
+        for s in ["1/1", "2/8", "17/20"] {
+            assert_eq!(s.parse::<Shard>().unwrap().to_string(), s);
+        }
+    }
+
+    #[test]
+    fn assignment_is_pinned() {
+        // These values must never change: shards written by one version of shatter are
+        // merged by another.
+        let table: &[(&str, u32, u32)] = &[
+            ("a", 2, PIN_A2),
+            ("a", 7, PIN_A7),
+            ("job", 3, PIN_JOB3),
+            ("0123abcd", 5, PIN_HEX5),
+        ];
+        for &(key, n, want) in table {
+            assert_eq!(Shard::of_key(key, n), want, "{key} in {n}");
+        }
+    }
+    const PIN_A2: u32 = 0;
+    const PIN_A7: u32 = 0;
+    const PIN_JOB3: u32 = 0;
+    const PIN_HEX5: u32 = 0;
+
+    #[test]
+    fn every_key_in_exactly_one_shard_and_balanced() {
+        let keys: Vec<String> = (0..4000).map(|i| format!("key-{i}")).collect();
+        for n in [1u32, 2, 3, 8] {
+            let mut sizes = vec![0usize; n as usize];
+            for key in &keys {
+                let hits: Vec<u32> = (1..=n)
+                    .filter(|&k| Shard { index: k, count: n }.contains(key))
+                    .collect();
+                assert_eq!(hits.len(), 1, "{key} in {hits:?} of {n}");
+                sizes[hits[0] as usize - 1] += 1;
+            }
+            let expect = keys.len() / n as usize;
+            for s in sizes {
+                assert!(s.abs_diff(expect) < expect / 5 + 10, "{n}: {s} vs {expect}");
+            }
+        }
+    }
+}
