@@ -82,7 +82,9 @@ impl Campaign {
                             } else {
                                 format!("model.{key}")
                             };
-                            let at = format!("radius = {radius}, theta = {theta}, v0 = {v0}, seed = {seed}");
+                            let at = format!(
+                                "radius = {radius}, theta = {theta}, v0 = {v0}, seed = {seed}"
+                            );
                             err(section, format!("{reason} (job {at})"))
                         })?;
                         let key = job_key(&p);
@@ -149,7 +151,10 @@ series_every = 20
         assert_eq!((last.radius, last.v0, last.seed), (5.0, 300.0, 2));
         let keys: std::collections::HashSet<_> = c.jobs.iter().map(|j| &j.key).collect();
         assert_eq!(keys.len(), 12);
-        assert_eq!(c.model_json, r#"{"eps_th":0.007,"polygon_size":1.0,"series_every":20}"#);
+        assert_eq!(
+            c.model_json,
+            r#"{"eps_th":0.007,"polygon_size":1.0,"series_every":20}"#
+        );
     }
 
     #[test]
@@ -165,9 +170,17 @@ series_every = 20
 
     #[test]
     fn vn_sets_v0_over_sin_theta() {
-        let c = campaign(&SPEC.replace("v0 = [100, 200, 300]", "vn = [100]").replace("theta = [90]", "theta = [90, 30]")).unwrap();
+        let c = campaign(
+            &SPEC
+                .replace("v0 = [100, 200, 300]", "vn = [100]")
+                .replace("theta = [90]", "theta = [90, 30]"),
+        )
+        .unwrap();
         let v0: Vec<f64> = c.jobs.iter().map(|j| j.params.v0).collect();
-        assert_eq!(v0, vec![100.0, 100.0, 200.0, 200.0, 100.0, 100.0, 200.0, 200.0]);
+        assert_eq!(
+            v0,
+            vec![100.0, 100.0, 200.0, 200.0, 100.0, 100.0, 200.0, 200.0]
+        );
         for j in &c.jobs {
             assert!((j.params.vn() - 100.0).abs() < 1e-6);
         }
@@ -176,8 +189,14 @@ series_every = 20
     #[test]
     fn job_validation_names_the_section() {
         let e = campaign(&SPEC.replace("radius = [4, 5]", "radius = [1.5]")).unwrap_err();
-        assert!(e.starts_with("c.toml: sweep.radius: must be at least twice polygon_size"), "{e}");
+        assert!(
+            e.starts_with("c.toml: sweep.radius: must be at least twice polygon_size"),
+            "{e}"
+        );
         let e = campaign(&SPEC.replace("eps_th = 0.007", "eps_th = -1")).unwrap_err();
-        assert!(e.starts_with("c.toml: model.eps_th: must be a positive number"), "{e}");
+        assert!(
+            e.starts_with("c.toml: model.eps_th: must be a positive number"),
+            "{e}"
+        );
     }
 }

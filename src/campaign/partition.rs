@@ -102,7 +102,12 @@ mod tests {
 
     #[test]
     fn parse_table() {
-        let ok: &[(&str, u32, u32)] = &[("1/1", 1, 1), ("2/8", 2, 8), ("8/8", 8, 8), (" 3 / 4", 3, 4)];
+        let ok: &[(&str, u32, u32)] = &[
+            ("1/1", 1, 1),
+            ("2/8", 2, 8),
+            ("8/8", 8, 8),
+            (" 3 / 4", 3, 4),
+        ];
         for &(s, k, n) in ok {
             assert_eq!(s.parse::<Shard>(), Ok(Shard { index: k, count: n }), "{s}");
         }
@@ -133,21 +138,14 @@ mod tests {
     #[test]
     fn assignment_is_pinned() {
         // These values must never change: shards written by one version of shatter are
-        // merged by another.
-        let table: &[(&str, u32, u32)] = &[
-            ("a", 2, PIN_A2),
-            ("a", 7, PIN_A7),
-            ("job", 3, PIN_JOB3),
-            ("0123abcd", 5, PIN_HEX5),
-        ];
+        // merged by another. (Checked by hand: blake3("a") starts 17762fddd969a453, and
+        // 0x53a469d9dd2f7617 mod 2 = 1, mod 7 = 4.)
+        let table: &[(&str, u32, u32)] =
+            &[("a", 2, 2), ("a", 7, 5), ("job", 3, 3), ("0123abcd", 5, 5)];
         for &(key, n, want) in table {
             assert_eq!(Shard::of_key(key, n), want, "{key} in {n}");
         }
     }
-    const PIN_A2: u32 = 0;
-    const PIN_A7: u32 = 0;
-    const PIN_JOB3: u32 = 0;
-    const PIN_HEX5: u32 = 0;
 
     #[test]
     fn every_key_in_exactly_one_shard_and_balanced() {

@@ -150,10 +150,18 @@ impl Spec {
     }
 
     fn from_value(ctx: &Ctx, value: &Value) -> Result<Spec, SpecError> {
-        let top = value
-            .as_object()
-            .ok_or_else(|| ctx.err("(top level)", format!("expected a table, got {}", kind(value))))?;
-        check_keys(ctx, "", top, &["name", "description", "model", "sweep", "output"])?;
+        let top = value.as_object().ok_or_else(|| {
+            ctx.err(
+                "(top level)",
+                format!("expected a table, got {}", kind(value)),
+            )
+        })?;
+        check_keys(
+            ctx,
+            "",
+            top,
+            &["name", "description", "model", "sweep", "output"],
+        )?;
         let name = match top.get("name") {
             None => return Err(ctx.err("name", "missing (every campaign needs a name)")),
             Some(Value::String(s)) => check_name(ctx, s)?,
@@ -182,7 +190,9 @@ impl Spec {
                 check_keys(ctx, "output", m, &["series_every"])?;
                 match m.get("series_every") {
                     None => None,
-                    Some(v) => Some(positive_int(ctx, "output.series_every", v, u32::MAX as u64)? as u32),
+                    Some(v) => {
+                        Some(positive_int(ctx, "output.series_every", v, u32::MAX as u64)? as u32)
+                    }
                 }
             }
             Some(v) => return Err(ctx.err("output", format!("expected a table, got {}", kind(v)))),
@@ -268,11 +278,23 @@ fn toml_to_json(ctx: &Ctx, path: &str, v: toml::Value) -> Result<Value, SpecErro
     })
 }
 
-fn check_keys(ctx: &Ctx, path: &str, m: &Map<String, Value>, allowed: &[&str]) -> Result<(), SpecError> {
+fn check_keys(
+    ctx: &Ctx,
+    path: &str,
+    m: &Map<String, Value>,
+    allowed: &[&str],
+) -> Result<(), SpecError> {
     for k in m.keys() {
         if !allowed.contains(&k.as_str()) {
-            let key = if path.is_empty() { k.clone() } else { format!("{path}.{k}") };
-            return Err(ctx.err(key, format!("unknown key (expected one of: {})", allowed.join(", "))));
+            let key = if path.is_empty() {
+                k.clone()
+            } else {
+                format!("{path}.{k}")
+            };
+            return Err(ctx.err(
+                key,
+                format!("unknown key (expected one of: {})", allowed.join(", ")),
+            ));
         }
     }
     Ok(())
@@ -296,7 +318,10 @@ fn check_model(ctx: &Ctx, m: &Map<String, Value>) -> Result<Map<String, Value>, 
     for (k, v) in m {
         let key = format!("model.{k}");
         if IMPACT_KEYS.contains(&k.as_str()) {
-            return Err(ctx.err(key, format!("`{k}` is swept: set it in [sweep], not [model]")));
+            return Err(ctx.err(
+                key,
+                format!("`{k}` is swept: set it in [sweep], not [model]"),
+            ));
         }
         if k == "series_every" {
             return Err(ctx.err(key, "set it in [output], not [model]"));
@@ -304,7 +329,10 @@ fn check_model(ctx: &Ctx, m: &Map<String, Value>) -> Result<Map<String, Value>, 
         let mut one = Map::new();
         one.insert(k.clone(), v.clone());
         p.apply(&one).map_err(|e| match e {
-            SimError::UnknownKey(_) => ctx.err(key, "unknown model parameter (see `shatter simulate --help` for the keys)"),
+            SimError::UnknownKey(_) => ctx.err(
+                key,
+                "unknown model parameter (see `shatter simulate --help` for the keys)",
+            ),
             SimError::InvalidParam { reason, .. } => ctx.err(key, reason),
             other => ctx.err(key, other.to_string()),
         })?;
@@ -326,14 +354,22 @@ fn check_sweep(ctx: &Ctx, m: &Map<String, Value>) -> Result<Sweep, SpecError> {
     }
     let velocity = match (m.get("v0"), m.get("vn")) {
         (Some(_), Some(_)) => return Err(ctx.err("sweep.vn", "give either v0 or vn, not both")),
-        (None, None) => return Err(ctx.err("sweep.v0", "missing (give v0, or vn for constant normal velocity)")),
+        (None, None) => {
+            return Err(ctx.err(
+                "sweep.v0",
+                "missing (give v0, or vn for constant normal velocity)",
+            ))
+        }
         (Some(v), None) => Velocity::V0(velocity_axis(ctx, "sweep.v0", v)?),
         (None, Some(v)) => Velocity::Vn(velocity_axis(ctx, "sweep.vn", v)?),
     };
     let theta = number_list(ctx, "sweep.theta", get("theta")?)?;
     for &t in &theta {
         if !(t > 0.0 && t <= 90.0) {
-            return Err(ctx.err("sweep.theta", format!("must be in (0, 90] degrees, got {t}")));
+            return Err(ctx.err(
+                "sweep.theta",
+                format!("must be in (0, 90] degrees, got {t}"),
+            ));
         }
     }
     let seeds = match get("seeds")? {
@@ -360,7 +396,10 @@ fn check_sweep(ctx: &Ctx, m: &Map<String, Value>) -> Result<Sweep, SpecError> {
             let n = positive_int(ctx, "sweep.seeds", v, MAX_AXIS_VALUES as u64).map_err(|_| {
                 ctx.err(
                     "sweep.seeds",
-                    format!("expected a count in 1..={MAX_AXIS_VALUES} or a list of seeds, got {}", kind(v)),
+                    format!(
+                        "expected a count in 1..={MAX_AXIS_VALUES} or a list of seeds, got {}",
+                        kind(v)
+                    ),
                 )
             })?;
             (1..=n).collect()
@@ -377,7 +416,10 @@ fn check_sweep(ctx: &Ctx, m: &Map<String, Value>) -> Result<Sweep, SpecError> {
     };
     let total = sweep.radius.len() * nv * sweep.theta.len() * sweep.seeds.len();
     if total > MAX_JOBS {
-        return Err(ctx.err("sweep", format!("makes {total} jobs, more than the limit of {MAX_JOBS}")));
+        return Err(ctx.err(
+            "sweep",
+            format!("makes {total} jobs, more than the limit of {MAX_JOBS}"),
+        ));
     }
     Ok(sweep)
 }
@@ -385,7 +427,10 @@ fn check_sweep(ctx: &Ctx, m: &Map<String, Value>) -> Result<Sweep, SpecError> {
 fn positive_int(ctx: &Ctx, key: &str, v: &Value, max: u64) -> Result<u64, SpecError> {
     match v.as_u64() {
         Some(n) if (1..=max).contains(&n) => Ok(n),
-        _ => Err(ctx.err(key, format!("expected an integer in 1..={max}, got {}", kind(v)))),
+        _ => Err(ctx.err(
+            key,
+            format!("expected an integer in 1..={max}, got {}", kind(v)),
+        )),
     }
 }
 
@@ -397,9 +442,12 @@ fn number(ctx: &Ctx, key: &str, v: &Value) -> Result<f64, SpecError> {
 
 /// A non-empty list of distinct numbers.
 fn number_list(ctx: &Ctx, key: &str, v: &Value) -> Result<Vec<f64>, SpecError> {
-    let a = v
-        .as_array()
-        .ok_or_else(|| ctx.err(key, format!("expected a list of numbers (e.g. [10.0]), got {}", kind(v))))?;
+    let a = v.as_array().ok_or_else(|| {
+        ctx.err(
+            key,
+            format!("expected a list of numbers (e.g. [10.0]), got {}", kind(v)),
+        )
+    })?;
     if a.is_empty() {
         return Err(ctx.err(key, "empty list"));
     }
@@ -412,7 +460,11 @@ fn number_list(ctx: &Ctx, key: &str, v: &Value) -> Result<Vec<f64>, SpecError> {
     Ok(out)
 }
 
-fn no_duplicates<T: PartialOrd + Copy + std::fmt::Display>(ctx: &Ctx, key: &str, xs: &[T]) -> Result<(), SpecError> {
+fn no_duplicates<T: PartialOrd + Copy + std::fmt::Display>(
+    ctx: &Ctx,
+    key: &str,
+    xs: &[T],
+) -> Result<(), SpecError> {
     for (i, a) in xs.iter().enumerate() {
         if xs[..i].iter().any(|b| b == a) {
             return Err(ctx.err(key, format!("{a} is listed twice")));
@@ -432,13 +484,22 @@ fn velocity_axis(ctx: &Ctx, key: &str, v: &Value) -> Result<Vec<f64>, SpecError>
     let values = match v {
         Value::Array(_) => number_list(ctx, key, v)?,
         Value::Object(m) if m.contains_key("log") => {
-            check_keys(ctx, key, m, &["log"])
-                .map_err(|_| ctx.err(key, "use either {from, to, step} or {log = [a, b, n]}, not both"))?;
+            check_keys(ctx, key, m, &["log"]).map_err(|_| {
+                ctx.err(
+                    key,
+                    "use either {from, to, step} or {log = [a, b, n]}, not both",
+                )
+            })?;
             let k = format!("{key}.log");
             let a = m["log"]
                 .as_array()
                 .filter(|a| a.len() == 3)
-                .ok_or_else(|| ctx.err(&k, format!("expected [first, last, count], got {}", kind(&m["log"]))))?;
+                .ok_or_else(|| {
+                    ctx.err(
+                        &k,
+                        format!("expected [first, last, count], got {}", kind(&m["log"])),
+                    )
+                })?;
             let lo = number(ctx, &format!("{k}[0]"), &a[0])?;
             let hi = number(ctx, &format!("{k}[1]"), &a[1])?;
             let n = positive_int(ctx, &format!("{k}[2]"), &a[2], MAX_AXIS_VALUES as u64)?;
@@ -466,10 +527,16 @@ fn velocity_axis(ctx: &Ctx, key: &str, v: &Value) -> Result<Vec<f64>, SpecError>
             };
             let (from, to, step) = (field("from")?, field("to")?, field("step")?);
             if step <= 0.0 {
-                return Err(ctx.err(format!("{key}.step"), format!("must be positive, got {step}")));
+                return Err(ctx.err(
+                    format!("{key}.step"),
+                    format!("must be positive, got {step}"),
+                ));
             }
             if to < from {
-                return Err(ctx.err(key, format!("inverted range: to = {to} is below from = {from}")));
+                return Err(ctx.err(
+                    key,
+                    format!("inverted range: to = {to} is below from = {from}"),
+                ));
             }
             let n = ((to - from) / step * (1.0 + 1e-12) + 1e-9).floor() + 1.0;
             if n > MAX_AXIS_VALUES as f64 {
@@ -478,12 +545,17 @@ fn velocity_axis(ctx: &Ctx, key: &str, v: &Value) -> Result<Vec<f64>, SpecError>
                     format!("makes {n} values, more than {MAX_AXIS_VALUES}"),
                 ));
             }
-            (0..n as usize).map(|i| tidy(from + step * i as f64)).collect()
+            (0..n as usize)
+                .map(|i| tidy(from + step * i as f64))
+                .collect()
         }
         _ => {
             return Err(ctx.err(
                 key,
-                format!("expected a list, {{from, to, step}} or {{log = [a, b, n]}}, got {}", kind(v)),
+                format!(
+                    "expected a list, {{from, to, step}} or {{log = [a, b, n]}}, got {}",
+                    kind(v)
+                ),
             ))
         }
     };
@@ -524,9 +596,20 @@ seeds = 2
 
     #[test]
     fn range_values_are_tidy_and_inclusive() {
-        let s = parse(&OK.replace("from = 100, to = 300, step = 100", "from = 0.1, to = 0.5, step = 0.1")).unwrap();
-        assert_eq!(s.sweep.velocity, Velocity::V0(vec![0.1, 0.2, 0.3, 0.4, 0.5]));
-        let s = parse(&OK.replace("v0 = { from = 100, to = 300, step = 100 }", "vn = { log = [10, 1000, 3] }")).unwrap();
+        let s = parse(&OK.replace(
+            "from = 100, to = 300, step = 100",
+            "from = 0.1, to = 0.5, step = 0.1",
+        ))
+        .unwrap();
+        assert_eq!(
+            s.sweep.velocity,
+            Velocity::V0(vec![0.1, 0.2, 0.3, 0.4, 0.5])
+        );
+        let s = parse(&OK.replace(
+            "v0 = { from = 100, to = 300, step = 100 }",
+            "vn = { log = [10, 1000, 3] }",
+        ))
+        .unwrap();
         assert_eq!(s.sweep.velocity, Velocity::Vn(vec![10.0, 100.0, 1000.0]));
     }
 
@@ -535,19 +618,45 @@ seeds = 2
         let text = r#"{"name": "j", "sweep": {"radius": [5], "v0": [100], "theta": [90], "seeds": [3, 4]}}"#;
         let s = Spec::parse(text, Path::new("x.json")).unwrap();
         assert_eq!(s.sweep.seeds, vec![3, 4]);
-        let e = Spec::parse("{", Path::new("x.json")).unwrap_err().to_string();
+        let e = Spec::parse("{", Path::new("x.json"))
+            .unwrap_err()
+            .to_string();
         assert!(e.starts_with("x.json: invalid JSON"), "{e}");
     }
 
     #[test]
     fn messages_name_file_key_and_reason() {
         let cases: &[(&str, &str, &str)] = &[
-            ("v0 = { from = 100, to = 300, step = 100 }", "v0 = { from = 300, to = 100, step = 10 }", "t.toml: sweep.v0: inverted range"),
-            ("theta = [90.0, 45]", "theta = [0]", "t.toml: sweep.theta: must be in (0, 90]"),
-            ("seeds = 2", "seeds = 0", "t.toml: sweep.seeds: expected a count"),
-            ("name = \"t\"", "name = \"t\"\nfoo = 1", "t.toml: foo: unknown key"),
-            ("[sweep]", "[model]\nradius = 3\n[sweep]", "t.toml: model.radius: `radius` is swept"),
-            ("[sweep]", "[model]\nnope = 3\n[sweep]", "t.toml: model.nope: unknown model parameter"),
+            (
+                "v0 = { from = 100, to = 300, step = 100 }",
+                "v0 = { from = 300, to = 100, step = 10 }",
+                "t.toml: sweep.v0: inverted range",
+            ),
+            (
+                "theta = [90.0, 45]",
+                "theta = [0]",
+                "t.toml: sweep.theta: must be in (0, 90]",
+            ),
+            (
+                "seeds = 2",
+                "seeds = 0",
+                "t.toml: sweep.seeds: expected a count",
+            ),
+            (
+                "name = \"t\"",
+                "name = \"t\"\nfoo = 1",
+                "t.toml: foo: unknown key",
+            ),
+            (
+                "[sweep]",
+                "[model]\nradius = 3\n[sweep]",
+                "t.toml: model.radius: `radius` is swept",
+            ),
+            (
+                "[sweep]",
+                "[model]\nnope = 3\n[sweep]",
+                "t.toml: model.nope: unknown model parameter",
+            ),
         ];
         for &(from, to, want) in cases {
             let e = parse(&OK.replace(from, to)).unwrap_err();

@@ -31,7 +31,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let states = if args.db.exists() {
         let mut store = Store::open_read_only(&args.db).with_context(|| format!("opening {db}"))?;
         store.check_campaign(&campaign)?;
-        store.states(&keys).with_context(|| format!("{db}: reading jobs"))?
+        store
+            .states(&keys)
+            .with_context(|| format!("{db}: reading jobs"))?
     } else {
         Default::default()
     };
@@ -42,7 +44,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         spec.name,
         campaign.file,
         campaign.jobs.len(),
-        if spec.description.is_empty() { String::new() } else { format!(" - {}", spec.description) }
+        if spec.description.is_empty() {
+            String::new()
+        } else {
+            format!(" - {}", spec.description)
+        }
     );
     println!(
         "in {db}: {} done, {} pending, {} running, {} failed; {} new",

@@ -85,7 +85,9 @@ impl Cell {
         match self {
             Cell::Null => serde_json::Value::Null,
             Cell::Int(i) => (*i).into(),
-            Cell::Real(x) => serde_json::Number::from_f64(*x).map_or(serde_json::Value::Null, Into::into),
+            Cell::Real(x) => {
+                serde_json::Number::from_f64(*x).map_or(serde_json::Value::Null, Into::into)
+            }
             Cell::Text(s) => s.clone().into(),
             Cell::Blob(n) => format!("<{n} bytes>").into(),
         }
@@ -119,14 +121,25 @@ pub(crate) fn collect_rows<P: rusqlite::Params>(
     let mut rows = stmt.query(params)?;
     let mut out = Vec::new();
     while let Some(row) = rows.next()? {
-        out.push((0..n).map(|i| row.get_ref(i).map(Cell::from_ref)).collect::<Result<_, _>>()?);
+        out.push(
+            (0..n)
+                .map(|i| row.get_ref(i).map(Cell::from_ref))
+                .collect::<Result<_, _>>()?,
+        );
     }
     Ok(out)
 }
 
 /// Prints `rows` under `header` as aligned columns (numbers right-aligned).
-pub(crate) fn print_table(out: &mut impl Write, header: &[String], rows: &[Vec<Cell>]) -> std::io::Result<()> {
-    let text: Vec<Vec<String>> = rows.iter().map(|r| r.iter().map(Cell::short).collect()).collect();
+pub(crate) fn print_table(
+    out: &mut impl Write,
+    header: &[String],
+    rows: &[Vec<Cell>],
+) -> std::io::Result<()> {
+    let text: Vec<Vec<String>> = rows
+        .iter()
+        .map(|r| r.iter().map(Cell::short).collect())
+        .collect();
     let mut width: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
     for r in &text {
         for (w, c) in width.iter_mut().zip(r) {
@@ -134,7 +147,11 @@ pub(crate) fn print_table(out: &mut impl Write, header: &[String], rows: &[Vec<C
         }
     }
     let right: Vec<bool> = (0..header.len())
-        .map(|i| rows.iter().all(|r| matches!(r[i], Cell::Int(_) | Cell::Real(_) | Cell::Null)) && !rows.is_empty())
+        .map(|i| {
+            rows.iter()
+                .all(|r| matches!(r[i], Cell::Int(_) | Cell::Real(_) | Cell::Null))
+                && !rows.is_empty()
+        })
         .collect();
     let line = |cells: &[String]| -> String {
         let parts: Vec<String> = cells
@@ -171,14 +188,22 @@ fn csv_field(s: &str) -> String {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let db = args.db.display().to_string();
     let store = Store::open_read_only(&args.db)?;
-    let mut stmt = store.conn().prepare(&args.sql).with_context(|| format!("{db}: invalid query"))?;
+    let mut stmt = store
+        .conn()
+        .prepare(&args.sql)
+        .with_context(|| format!("{db}: invalid query"))?;
     let header: Vec<String> = stmt.column_names().map(|s| s.to_string()).collect();
     let rows = collect_rows(&mut stmt, []).with_context(|| format!("{db}: query failed"))?;
     let mut out = std::io::stdout().lock();
     match args.format {
         Format::Table => {
             print_table(&mut out, &header, &rows)?;
-            writeln!(out, "({} row{})", rows.len(), if rows.len() == 1 { "" } else { "s" })?;
+            writeln!(
+                out,
+                "({} row{})",
+                rows.len(),
+                if rows.len() == 1 { "" } else { "s" }
+            )?;
         }
         Format::Csv => {
             let h: Vec<String> = header.iter().map(|h| csv_field(h)).collect();
@@ -196,7 +221,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                     let fields: Vec<String> = header
                         .iter()
                         .zip(r)
-                        .map(|(h, c)| format!("{}:{}", serde_json::Value::from(h.as_str()), c.json()))
+                        .map(|(h, c)| {
+                            format!("{}:{}", serde_json::Value::from(h.as_str()), c.json())
+                        })
                         .collect();
                     format!("{{{}}}", fields.join(","))
                 })
@@ -238,8 +265,14 @@ mod tests {
     fn table_alignment() {
         let mut out = Vec::new();
         let header = vec!["name".to_string(), "n".to_string()];
-        let rows = vec![vec![Cell::Text("a".into()), Cell::Int(10)], vec![Cell::Text("bcd".into()), Cell::Int(2)]];
+        let rows = vec![
+            vec![Cell::Text("a".into()), Cell::Int(10)],
+            vec![Cell::Text("bcd".into()), Cell::Int(2)],
+        ];
         print_table(&mut out, &header, &rows).unwrap();
-        assert_eq!(String::from_utf8(out).unwrap(), "name   n\n----  --\na     10\nbcd    2\n");
+        assert_eq!(
+            String::from_utf8(out).unwrap(),
+            "name   n\n----  --\na     10\nbcd    2\n"
+        );
     }
 }

@@ -37,9 +37,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let db = args.db.display().to_string();
     let stop = runner::signals::install().context("installing the signal handlers")?;
     let mut store = Store::open(&args.db).with_context(|| format!("opening {db}"))?;
-    let new = store.register(&campaign).with_context(|| format!("{db}: registering the campaign"))?;
+    let new = store
+        .register(&campaign)
+        .with_context(|| format!("{db}: registering the campaign"))?;
     let me = Worker::current();
-    let reclaimed = store.reclaim_stale(&me).with_context(|| format!("{db}: reclaiming stale jobs"))?;
+    let reclaimed = store
+        .reclaim_stale(&me)
+        .with_context(|| format!("{db}: reclaiming stale jobs"))?;
     let shard = args.shard.unwrap_or(Shard::ALL);
     let jobs: Vec<_> = campaign
         .jobs
@@ -49,7 +53,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .collect();
     let keys: Vec<String> = jobs.iter().map(|j| j.key.clone()).collect();
     let retried = if args.retry_failed {
-        store.retry_failed(&keys).with_context(|| format!("{db}: re-queuing failed jobs"))?
+        store
+            .retry_failed(&keys)
+            .with_context(|| format!("{db}: re-queuing failed jobs"))?
     } else {
         0
     };
@@ -59,7 +65,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let (pending, done, failed) = (count(Pending), count(Done), count(Failed));
     let name = &campaign.spec.name;
     let shard_note = if shard.count > 1 {
-        format!(" (shard {shard}: {} of {})", jobs.len(), campaign.jobs.len())
+        format!(
+            " (shard {shard}: {} of {})",
+            jobs.len(),
+            campaign.jobs.len()
+        )
     } else {
         String::new()
     };
@@ -76,7 +86,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
 
     let cfg = RunConfig {
-        threads: args.jobs.map_or(RunConfig::default().threads, |n| n as usize),
+        threads: args
+            .jobs
+            .map_or(RunConfig::default().threads, |n| n as usize),
         ..RunConfig::default()
     };
     let mut progress = Progress::new(pending);

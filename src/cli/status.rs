@@ -27,7 +27,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("{db}: no campaigns yet");
         return Ok(());
     }
-    let header = ["campaign", "jobs", "pending", "running", "done", "failed", "description"].map(String::from);
+    let header = [
+        "campaign",
+        "jobs",
+        "pending",
+        "running",
+        "done",
+        "failed",
+        "description",
+    ]
+    .map(String::from);
     let rows: Vec<Vec<Cell>> = counts
         .iter()
         .map(|c| {

@@ -13,8 +13,8 @@ use std::time::{Duration, Instant};
 use thiserror::Error;
 
 use super::progress::{JobEvent, Observer};
-use super::writer::{Request, Stored, Writer};
 pub use super::writer::Outcome;
+use super::writer::{Request, Stored, Writer};
 use crate::campaign::Job;
 use crate::sim::{Params, RunResult, SimError};
 use crate::store::{Store, StoreError, Worker};
@@ -277,7 +277,8 @@ mod tests {
         let text = format!(
             "name = \"p\"\n[sweep]\nradius = [4]\nv0 = [100, 200]\ntheta = [90]\nseeds = {seeds}\n"
         );
-        let c = Campaign::new("p".into(), Spec::parse(&text, Path::new("p.toml")).unwrap()).unwrap();
+        let c =
+            Campaign::new("p".into(), Spec::parse(&text, Path::new("p.toml")).unwrap()).unwrap();
         store.register(&c).unwrap();
         (dir, store, c)
     }
@@ -309,7 +310,16 @@ mod tests {
             }
             Ok(fake_result(p))
         };
-        let s = run(store, &c.jobs, &Worker::current(), &cfg, sim, &mut obs, &stop).unwrap();
+        let s = run(
+            store,
+            &c.jobs,
+            &Worker::current(),
+            &cfg,
+            sim,
+            &mut obs,
+            &stop,
+        )
+        .unwrap();
         assert_eq!((s.done, s.failed, s.lost, s.released), (8, 2, 0, 0));
         assert_eq!(obs.0.len(), 10);
         let db = dir.path().join("s.sqlite");
@@ -319,13 +329,31 @@ mod tests {
         assert_eq!(count(&db, "SELECT count(*) FROM jobs WHERE status = 'done' AND attempts = 1 AND wall_seconds >= 0 AND finished_at IS NOT NULL AND code_version IS NOT NULL"), 8);
         // Nothing left to do: a second run does nothing.
         let store = Store::open(&db).unwrap();
-        let s = run(store, &c.jobs, &Worker::current(), &cfg, fake_ok, &mut obs, &stop).unwrap();
+        let s = run(
+            store,
+            &c.jobs,
+            &Worker::current(),
+            &cfg,
+            fake_ok,
+            &mut obs,
+            &stop,
+        )
+        .unwrap();
         assert_eq!((s.done, s.failed), (0, 0));
         // Retrying the failed ones runs exactly them.
         let mut store = Store::open(&db).unwrap();
         let keys: Vec<String> = c.jobs.iter().map(|j| j.key.clone()).collect();
         assert_eq!(store.retry_failed(&keys).unwrap(), 2);
-        let s = run(store, &c.jobs, &Worker::current(), &cfg, fake_ok, &mut obs, &stop).unwrap();
+        let s = run(
+            store,
+            &c.jobs,
+            &Worker::current(),
+            &cfg,
+            fake_ok,
+            &mut obs,
+            &stop,
+        )
+        .unwrap();
         assert_eq!((s.done, s.failed), (2, 0));
         assert_eq!(count(&db, "SELECT count(*) FROM runs"), 10);
         assert_eq!(count(&db, "SELECT max(attempts) FROM jobs"), 2);
@@ -354,15 +382,33 @@ mod tests {
             }
         };
         let mut obs = Count(Vec::new());
-        let s = run(store, &c.jobs, &Worker::current(), &cfg, sim, &mut obs, &stop).unwrap();
+        let s = run(
+            store,
+            &c.jobs,
+            &Worker::current(),
+            &cfg,
+            sim,
+            &mut obs,
+            &stop,
+        )
+        .unwrap();
         assert!(s.interrupted);
         assert!(s.released >= 1, "{s:?}");
         let db = dir.path().join("s.sqlite");
-        assert_eq!(count(&db, "SELECT count(*) FROM jobs WHERE status = 'running'"), 0);
+        assert_eq!(
+            count(&db, "SELECT count(*) FROM jobs WHERE status = 'running'"),
+            0
+        );
         let done = count(&db, "SELECT count(*) FROM jobs WHERE status = 'done'");
         assert_eq!(count(&db, "SELECT count(*) FROM runs"), done);
         assert_eq!(done as usize, s.done);
-        assert_eq!(count(&db, "SELECT count(*) FROM jobs WHERE status NOT IN ('done', 'pending')"), 0);
+        assert_eq!(
+            count(
+                &db,
+                "SELECT count(*) FROM jobs WHERE status NOT IN ('done', 'pending')"
+            ),
+            0
+        );
     }
 
     #[test]
@@ -379,13 +425,26 @@ mod tests {
             std::thread::sleep(Duration::from_millis(700));
             // Another process looking now sees a live lease: nothing to reclaim.
             let mut other = Store::open(&db2).unwrap();
-            let me = Worker { host: "elsewhere".into(), pid: 1, code_version: "x".into() };
+            let me = Worker {
+                host: "elsewhere".into(),
+                pid: 1,
+                code_version: "x".into(),
+            };
             assert_eq!(other.reclaim_stale(&me).unwrap(), 0);
             Ok(fake_result(p))
         };
         let stop = AtomicBool::new(false);
         let mut obs = Count(Vec::new());
-        let s = run(store, &c.jobs, &Worker::current(), &cfg, sim, &mut obs, &stop).unwrap();
+        let s = run(
+            store,
+            &c.jobs,
+            &Worker::current(),
+            &cfg,
+            sim,
+            &mut obs,
+            &stop,
+        )
+        .unwrap();
         assert_eq!((s.done, s.failed), (2, 0), "{obs:?}", obs = obs.0);
     }
 }

@@ -52,7 +52,10 @@ pub struct Progress {
 }
 
 fn point(p: &Params) -> String {
-    format!("R={} v0={} theta={} seed={}", p.radius, p.v0, p.theta, p.seed)
+    format!(
+        "R={} v0={} theta={} seed={}",
+        p.radius, p.v0, p.theta, p.seed
+    )
 }
 
 impl Progress {

@@ -315,7 +315,10 @@ mod tests {
             let d = disc(r, 1);
             let area: f64 = d.polygons.iter().map(|p| p.area).sum();
             let circle = std::f64::consts::PI * r * r;
-            assert!((area - circle).abs() / circle < 0.005, "R={r}: {area} vs {circle}");
+            assert!(
+                (area - circle).abs() / circle < 0.005,
+                "R={r}: {area} vs {circle}"
+            );
             let n = d.polygons.len() as f64;
             // The count is within 5 % for R >= 20 a; smaller discs carry relatively
             // more clipped boundary pieces (about 2.2 a / R more).

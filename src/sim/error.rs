@@ -18,7 +18,9 @@ pub enum SimError {
         reason: String,
     },
     /// The requested time step exceeds the stability bound.
-    #[error("dt = {dt:.3e} s exceeds the stability bound {bound:.3e} s (use --force to run anyway)")]
+    #[error(
+        "dt = {dt:.3e} s exceeds the stability bound {bound:.3e} s (use --force to run anyway)"
+    )]
     TimeStepTooLarge {
         /// Requested time step, s.
         dt: f64,

@@ -188,9 +188,7 @@ impl Params {
     pub fn apply(&mut self, overrides: &Map<String, Value>) -> Result<(), SimError> {
         let mut all = self.to_json();
         for (k, v) in overrides {
-            let old = all
-                .get(k)
-                .ok_or_else(|| SimError::UnknownKey(k.clone()))?;
+            let old = all.get(k).ok_or_else(|| SimError::UnknownKey(k.clone()))?;
             let v = match (old, v) {
                 // An integer given where a float is expected is fine.
                 (Value::Number(o), Value::Number(n)) if o.is_f64() => {
@@ -209,12 +207,11 @@ impl Params {
             }
             all.insert(k.clone(), v);
         }
-        let new: Params = serde_json::from_value(Value::Object(all)).map_err(|e| {
-            SimError::InvalidParam {
+        let new: Params =
+            serde_json::from_value(Value::Object(all)).map_err(|e| SimError::InvalidParam {
                 key: "?".into(),
                 reason: e.to_string(),
-            }
-        })?;
+            })?;
         *self = new;
         Ok(())
     }

@@ -215,7 +215,9 @@ impl Store {
 
     /// The state of each of `keys` that the store has.
     pub fn states(&self, keys: &[String]) -> Result<HashMap<String, JobState>, StoreError> {
-        let mut stmt = self.conn.prepare("SELECT status FROM jobs WHERE key = ?1")?;
+        let mut stmt = self
+            .conn
+            .prepare("SELECT status FROM jobs WHERE key = ?1")?;
         let mut out = HashMap::new();
         for key in keys {
             let s: Option<String> = stmt.query_row([key], |r| r.get(0)).optional()?;
@@ -232,9 +234,8 @@ impl Store {
         let now = unix_now();
         let tx = self.conn.transaction()?;
         let stale: Vec<(String, i64)> = {
-            let mut stmt = tx.prepare(
-                "SELECT key, host, pid, lease_until FROM jobs WHERE status = 'running'",
-            )?;
+            let mut stmt = tx
+                .prepare("SELECT key, host, pid, lease_until FROM jobs WHERE status = 'running'")?;
             let rows = stmt.query_map([], |r| {
                 Ok((
                     r.get::<_, String>(0)?,
@@ -475,7 +476,9 @@ mod tests {
         let keys: Vec<String> = c.jobs.iter().map(|j| j.key.clone()).collect();
         let me = Worker::current();
         let mut cursor = 0;
-        let got = s.claim(&keys, &mut cursor, 2, &me, Duration::from_secs(60)).unwrap();
+        let got = s
+            .claim(&keys, &mut cursor, 2, &me, Duration::from_secs(60))
+            .unwrap();
         assert_eq!(got, keys[..2]);
         // A second process trying the same keys gets the others.
         let mut cursor2 = 0;
@@ -497,11 +500,19 @@ mod tests {
             ..me.clone()
         };
         let mut c3 = 0;
-        assert_eq!(s.claim(&keys, &mut c3, 1, &dead, Duration::from_secs(600)).unwrap().len(), 1);
+        assert_eq!(
+            s.claim(&keys, &mut c3, 1, &dead, Duration::from_secs(600))
+                .unwrap()
+                .len(),
+            1
+        );
         assert_eq!(s.reclaim_stale(&me).unwrap(), 1);
         let states = s.states(&keys).unwrap();
         assert_eq!(states[&keys[3]], JobState::Running);
-        assert_eq!(states.values().filter(|&&x| x == JobState::Pending).count(), 3);
+        assert_eq!(
+            states.values().filter(|&&x| x == JobState::Pending).count(),
+            3
+        );
     }
 
     #[test]

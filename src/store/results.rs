@@ -91,7 +91,9 @@ fn mark(
 }
 
 fn insert_result(tx: &Transaction, key: &str, r: &RunResult) -> Result<(), StoreError> {
-    let placeholders: Vec<String> = (1..=RUN_COLUMNS.len() + 1).map(|i| format!("?{i}")).collect();
+    let placeholders: Vec<String> = (1..=RUN_COLUMNS.len() + 1)
+        .map(|i| format!("?{i}"))
+        .collect();
     let mut run = tx.prepare_cached(&format!(
         "INSERT INTO runs (key, {}) VALUES ({})",
         RUN_COLUMNS.join(", "),
@@ -129,14 +131,30 @@ fn insert_result(tx: &Transaction, key: &str, r: &RunResult) -> Result<(), Store
          VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
     )?;
     for (i, f) in r.fragments.iter().enumerate() {
-        frag.execute(params![key, i as i64, f.mass, f.n_polygons, f.x, f.y, f.vx, f.vy])?;
+        frag.execute(params![
+            key,
+            i as i64,
+            f.mass,
+            f.n_polygons,
+            f.x,
+            f.y,
+            f.vx,
+            f.vy
+        ])?;
     }
     let mut sample = tx.prepare_cached(
         "INSERT INTO series (key, idx, t, plate_force, e_kinetic, n_broken)
          VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
     )?;
     for (i, s) in r.series.iter().enumerate() {
-        sample.execute(params![key, i as i64, s.t, s.plate_force, s.e_kinetic, s.n_broken])?;
+        sample.execute(params![
+            key,
+            i as i64,
+            s.t,
+            s.plate_force,
+            s.e_kinetic,
+            s.n_broken
+        ])?;
     }
     let mut brk = tx.prepare_cached(
         "INSERT INTO breaks (key, idx, beam, i, j, t, step) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
@@ -244,10 +262,14 @@ mod tests {
         let keys = vec![c.jobs[0].key.clone()];
         let me = super::super::Worker::current();
         let mut cursor = 0;
-        s.claim(&keys, &mut cursor, 1, &me, Duration::from_secs(60)).unwrap();
+        s.claim(&keys, &mut cursor, 1, &me, Duration::from_secs(60))
+            .unwrap();
         let r = fake_result(&c.jobs[0].params);
         assert!(s.finish_done(&keys[0], &r, 0.1, &me).unwrap());
-        assert!(!s.finish_done(&keys[0], &r, 0.1, &me).unwrap(), "second write refused");
+        assert!(
+            !s.finish_done(&keys[0], &r, 0.1, &me).unwrap(),
+            "second write refused"
+        );
         assert!(!s.finish_failed(&keys[0], "x", 0.1, &me).unwrap());
         let count = |t: &str| -> i64 {
             s.conn()
@@ -260,7 +282,9 @@ mod tests {
         assert_eq!(count("breaks"), 3);
         let (vn, se): (f64, f64) = s
             .conn()
-            .query_row("SELECT vn, specific_energy FROM run_points", [], |r| Ok((r.get(0)?, r.get(1)?)))
+            .query_row("SELECT vn, specific_energy FROM run_points", [], |r| {
+                Ok((r.get(0)?, r.get(1)?))
+            })
             .unwrap();
         assert!((vn - 100.0).abs() < 1e-9);
         assert!((se - 0.5 * 100.0 * 100.0).abs() < 1e-6);
