@@ -79,8 +79,10 @@ pub struct Params {
     pub integrator: Integrator,
     /// Time step, s; 0 = the safe default from the stability bound (default: 0).
     pub dt: f64,
-    /// Safety factor of the automatic time step: dt = dt_factor * min sqrt(m / k)
-    /// over polygons, with k the sum of the stiffnesses acting on it (default: 0.1).
+    /// Safety factor of the automatic time step: dt = dt_factor / omega_max, with
+    /// omega_max the largest polygon frequency sqrt(k / m) (k: the sum of the
+    /// stiffnesses acting on it) or its rotational analogue (default: 0.15; Gear's
+    /// corrector is stable to about 0.45).
     pub dt_factor: f64,
     /// Accept a `dt` above the stability bound (default: false).
     pub force: bool,
@@ -119,7 +121,7 @@ impl Default for Params {
             beam_damping: 0.0,
             integrator: Integrator::Gear,
             dt: 0.0,
-            dt_factor: 0.1,
+            dt_factor: 0.15,
             force: false,
             quiet_window: 0.0,
             max_time: 0.0,
