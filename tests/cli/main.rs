@@ -1,0 +1,13 @@
+//! Integration tests of `shatter plan/run/status/query`: each drives the binary in a
+//! temporary directory (issue 3, "Must show"). One test binary, one module per topic.
+
+mod bad_input;
+mod concurrency;
+mod determinism;
+mod extend;
+mod query;
+mod resume;
+mod schema;
+mod shell;
+mod signals;
+mod util;

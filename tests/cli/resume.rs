@@ -1,0 +1,84 @@
+//! Must show 1: a campaign of 40 small jobs, killed with SIGKILL at several random
+//! moments and restarted until done: every job done exactly once, one `runs` row per
+//! job, no duplicate fragments, series or breaks, fragments exactly with a runs row.
+
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
+
+use crate::util::{bin, check_consistent, db, int, tiny_spec, Dir};
+
+/// A small xorshift generator: random kill moments without a dependency. The seed is
+/// printed so that a failure can be replayed.
+struct Rng(u64);
+impl Rng {
+    fn below(&mut self, n: u64) -> u64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        self.0 % n
+    }
+}
+
+#[test]
+fn sigkill_at_random_moments_loses_and_duplicates_nothing() {
+    let d = Dir::new();
+    let v0: Vec<f64> = (1..=10).map(|i| 100.0 * f64::from(i)).collect();
+    let spec = d.write("resume.toml", &tiny_spec("resume", &v0, 4));
+    let spec = spec.to_str().unwrap();
+    let seed = SystemTime::now().duration_since(UNIX_EPOCH).unwrap().as_nanos() as u64 | 1;
+    eprintln!("kill-moment seed: {seed}");
+    let mut rng = Rng(seed);
+    let mut kills = 0;
+    let start = Instant::now();
+    loop {
+        let mut child = bin()
+            .args(["run", spec, "--db", "r.sqlite", "--jobs", "2"])
+            .current_dir(d.tmp.path())
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap();
+        let wait = Duration::from_millis(150 + rng.below(600));
+        let deadline = Instant::now() + wait;
+        let mut exited = None;
+        while Instant::now() < deadline {
+            if let Some(status) = child.try_wait().unwrap() {
+                exited = Some(status);
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        match exited {
+            Some(status) => {
+                assert!(status.success(), "run failed: {status}");
+                break;
+            }
+            None => {
+                child.kill().unwrap(); // SIGKILL
+                child.wait().unwrap();
+                kills += 1;
+                if d.path("r.sqlite").exists() {
+                    // Between kills the store is always consistent, bar jobs left running.
+                    let c = db(&d.path("r.sqlite"));
+                    let done = int(&c, "SELECT count(*) FROM jobs WHERE status = 'done'");
+                    assert_eq!(done, int(&c, "SELECT count(*) FROM runs"));
+                }
+            }
+        }
+        assert!(start.elapsed() < Duration::from_secs(120), "did not finish");
+    }
+    assert!(kills >= 3, "only {kills} kills: make the jobs slower or the waits shorter");
+    let path = d.path("r.sqlite");
+    check_consistent(&path);
+    let c = db(&path);
+    assert_eq!(int(&c, "SELECT count(*) FROM jobs WHERE status = 'done'"), 40);
+    assert_eq!(int(&c, "SELECT count(*) FROM runs"), 40);
+    assert_eq!(int(&c, "SELECT count(DISTINCT key) FROM runs"), 40);
+    // Some jobs were interrupted and started again.
+    eprintln!(
+        "{kills} kills; attempts: {}",
+        int(&c, "SELECT sum(attempts) FROM jobs")
+    );
+    // A finished campaign runs nothing more.
+    let out = d.ok(&["run", spec, "--db", "r.sqlite"]);
+    assert!(out.contains("0 done, 0 failed"), "{out}");
+}
