@@ -29,8 +29,10 @@ mod tests {
 
     #[test]
     fn canonical_json_is_sorted_and_round_trips_floats() {
-        let mut p = Params::default();
-        p.v0 = 0.1 + 0.2;
+        let p = Params {
+            v0: 0.1 + 0.2,
+            ..Params::default()
+        };
         let s = canonical_json(&p);
         assert!(s.starts_with("{\"model_version\":"), "{s}");
         assert!(s.contains("\"v0\":0.30000000000000004"), "{s}");

@@ -10,7 +10,7 @@ use super::ExitError;
 use crate::campaign::{self, Shard};
 use crate::runner::{self, Progress, RunConfig};
 use crate::sim::{simulate, RunOptions};
-use crate::store::{Store, Worker};
+use crate::store::{JobState, Store, Worker};
 
 /// Arguments of `shatter run`.
 #[derive(Debug, clap::Args)]
@@ -60,9 +60,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         0
     };
     let states = store.states(&keys)?;
-    let count = |s: crate::store::JobState| states.values().filter(|&&x| x == s).count();
-    use crate::store::JobState::*;
-    let (pending, done, failed) = (count(Pending), count(Done), count(Failed));
+    let count = |s: JobState| states.values().filter(|&&x| x == s).count();
+    let (pending, done, failed) = (
+        count(JobState::Pending),
+        count(JobState::Done),
+        count(JobState::Failed),
+    );
     let name = &campaign.spec.name;
     let shard_note = if shard.count > 1 {
         format!(

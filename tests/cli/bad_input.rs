@@ -60,7 +60,10 @@ fn corpus_of_bad_specs_is_refused_and_writes_nothing() {
         for cmd in ["plan", "run"] {
             assert_refused(&d.run(&[cmd, path, "--db", "db.sqlite"]), file, want);
             assert_refused(&d.run(&[cmd, path, "--db", "fresh.sqlite"]), file, want);
-            assert!(!d.path("fresh.sqlite").exists(), "{file}: {cmd} created a database");
+            assert!(
+                !d.path("fresh.sqlite").exists(),
+                "{file}: {cmd} created a database"
+            );
         }
     }
     assert_eq!(before, digest(&d.path("db.sqlite")), "the database changed");
@@ -72,14 +75,21 @@ fn reused_name_with_another_model_is_refused() {
     d.write("a.toml", &tiny_spec("same", &[200.0], 1));
     d.ok(&["run", "a.toml", "--db", "db.sqlite"]);
     let before = digest(&d.path("db.sqlite"));
-    let changed = tiny_spec("same", &[200.0], 1).replace("polygon_size = 1.0", "polygon_size = 1.0\neps_th = 0.004");
+    let changed = tiny_spec("same", &[200.0], 1)
+        .replace("polygon_size = 1.0", "polygon_size = 1.0\neps_th = 0.004");
     d.write("b.toml", &changed);
     for cmd in ["plan", "run"] {
         let out = d.run(&[cmd, "b.toml", "--db", "db.sqlite"]);
         let stderr = String::from_utf8_lossy(&out.stderr);
         assert_eq!(out.status.code(), Some(1), "{stderr}");
-        assert!(stderr.contains("campaign `same` already exists"), "{stderr}");
-        assert!(stderr.contains("`eps_th`: unset there, 0.004 here"), "{stderr}");
+        assert!(
+            stderr.contains("campaign `same` already exists"),
+            "{stderr}"
+        );
+        assert!(
+            stderr.contains("`eps_th`: unset there, 0.004 here"),
+            "{stderr}"
+        );
         assert_eq!(stderr.lines().count(), 1, "{stderr}");
     }
     assert_eq!(before, digest(&d.path("db.sqlite")));
@@ -91,6 +101,9 @@ fn missing_spec_file_is_one_line() {
     let out = d.run(&["run", "nowhere.toml"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(1));
-    assert!(stderr.starts_with("error: nowhere.toml: cannot read the spec"), "{stderr}");
+    assert!(
+        stderr.starts_with("error: nowhere.toml: cannot read the spec"),
+        "{stderr}"
+    );
     assert!(!d.path("shatter.sqlite").exists());
 }

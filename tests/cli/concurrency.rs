@@ -32,7 +32,18 @@ fn two_processes_share_the_work() {
     let path = d.path("c.sqlite");
     check_consistent(&path);
     let c = db(&path);
-    assert_eq!(int(&c, "SELECT count(*) FROM jobs WHERE status = 'done'"), 32);
-    assert_eq!(int(&c, "SELECT max(attempts) FROM jobs"), 1, "a job ran twice");
-    assert_eq!(int(&c, "SELECT count(DISTINCT pid) FROM jobs"), 2, "both processes ran jobs");
+    assert_eq!(
+        int(&c, "SELECT count(*) FROM jobs WHERE status = 'done'"),
+        32
+    );
+    assert_eq!(
+        int(&c, "SELECT max(attempts) FROM jobs"),
+        1,
+        "a job ran twice"
+    );
+    assert_eq!(
+        int(&c, "SELECT count(DISTINCT pid) FROM jobs"),
+        2,
+        "both processes ran jobs"
+    );
 }

@@ -9,23 +9,44 @@ fn more_seeds_run_only_the_new_jobs() {
     let out = d.ok(&["run", "e.toml", "--db", "e.sqlite", "--jobs", "2"]);
     assert!(out.contains("4 jobs, 4 new"), "{out}");
     assert!(out.contains("4 done, 0 failed"), "{out}");
-    let before = dump(&db(&d.path("e.sqlite")), "SELECT key, started_at, finished_at, attempts FROM jobs ORDER BY key");
+    let before = dump(
+        &db(&d.path("e.sqlite")),
+        "SELECT key, started_at, finished_at, attempts FROM jobs ORDER BY key",
+    );
 
     d.write("e.toml", &tiny_spec("extend", &[200.0, 400.0], 3));
     let plan = d.ok(&["plan", "e.toml", "--db", "e.sqlite"]);
     assert!(plan.contains("6 jobs"), "{plan}");
-    assert!(plan.contains("4 done, 0 pending, 0 running, 0 failed; 2 new"), "{plan}");
+    assert!(
+        plan.contains("4 done, 0 pending, 0 running, 0 failed; 2 new"),
+        "{plan}"
+    );
     let out = d.ok(&["run", "e.toml", "--db", "e.sqlite", "--jobs", "2"]);
     assert!(out.contains("6 jobs, 2 new; 4 done, 2 to run"), "{out}");
     assert!(out.contains("2 done, 0 failed"), "{out}");
 
     let c = db(&d.path("e.sqlite"));
     assert_eq!(int(&c, "SELECT count(*) FROM runs"), 6);
-    assert_eq!(int(&c, "SELECT count(*) FROM jobs WHERE seed = 3 AND status = 'done'"), 2);
+    assert_eq!(
+        int(
+            &c,
+            "SELECT count(*) FROM jobs WHERE seed = 3 AND status = 'done'"
+        ),
+        2
+    );
     assert_eq!(int(&c, "SELECT max(attempts) FROM jobs"), 1);
-    let after = dump(&c, "SELECT key, started_at, finished_at, attempts FROM jobs WHERE seed < 3 ORDER BY key");
+    let after = dump(
+        &c,
+        "SELECT key, started_at, finished_at, attempts FROM jobs WHERE seed < 3 ORDER BY key",
+    );
     assert_eq!(before, after, "old jobs untouched");
-    assert_eq!(int(&c, "SELECT count(*) FROM campaign_jobs WHERE campaign = 'extend'"), 6);
+    assert_eq!(
+        int(
+            &c,
+            "SELECT count(*) FROM campaign_jobs WHERE campaign = 'extend'"
+        ),
+        6
+    );
     check_consistent(&d.path("e.sqlite"));
 
     // The same jobs asked for by another campaign do not run again.

@@ -29,12 +29,21 @@ fn query_is_read_only_and_formats() {
         assert!(!stderr.contains("panicked"), "{stderr}");
     }
     assert_eq!(before, digest(&d.path("q.sqlite")), "the database changed");
-    assert_eq!(int(&db(&d.path("q.sqlite")), "SELECT count(*) FROM runs"), 4);
+    assert_eq!(
+        int(&db(&d.path("q.sqlite")), "SELECT count(*) FROM runs"),
+        4
+    );
 
-    let sql = "SELECT seed, v0, n_fragments, m_max / m_total AS frac FROM run_points ORDER BY v0, seed";
+    let sql =
+        "SELECT seed, v0, n_fragments, m_max / m_total AS frac FROM run_points ORDER BY v0, seed";
     let table = d.ok(&["query", sql, "--db", "q.sqlite"]);
     let lines: Vec<&str> = table.lines().collect();
-    assert!(lines[0].split_whitespace().eq(["seed", "v0", "n_fragments", "frac"]), "{table}");
+    assert!(
+        lines[0]
+            .split_whitespace()
+            .eq(["seed", "v0", "n_fragments", "frac"]),
+        "{table}"
+    );
     assert!(lines[1].starts_with("----"), "{table}");
     assert_eq!(lines.len(), 2 + 4 + 1, "{table}");
     assert_eq!(lines[6], "(4 rows)");
@@ -55,7 +64,11 @@ fn query_is_read_only_and_formats() {
     assert!(frac > 0.0 && frac <= 1.0, "{json}");
     // Full precision in CSV and JSON: the same number as the database has.
     let exact: f64 = db(&d.path("q.sqlite"))
-        .query_row("SELECT m_max / m_total FROM run_points ORDER BY v0 DESC, seed DESC LIMIT 1", [], |r| r.get(0))
+        .query_row(
+            "SELECT m_max / m_total FROM run_points ORDER BY v0 DESC, seed DESC LIMIT 1",
+            [],
+            |r| r.get(0),
+        )
         .unwrap();
     assert_eq!(frac.to_bits(), exact.to_bits());
     let last_csv: f64 = rows[4].rsplit(',').next().unwrap().parse().unwrap();
@@ -87,8 +100,16 @@ fn invalid_sql_prints_sqlites_message() {
 fn status_counts_per_campaign() {
     let d = setup();
     let out = d.ok(&["status", "--db", "q.sqlite"]);
-    let row = out.lines().find(|l| l.starts_with("q ")).unwrap_or_else(|| panic!("{out}"));
-    assert!(row.split_whitespace().take(6).eq(["q", "4", "0", "0", "4", "0"]), "{out}");
+    let row = out
+        .lines()
+        .find(|l| l.starts_with("q "))
+        .unwrap_or_else(|| panic!("{out}"));
+    assert!(
+        row.split_whitespace()
+            .take(6)
+            .eq(["q", "4", "0", "0", "4", "0"]),
+        "{out}"
+    );
     let out = d.run(&["status", "nope", "--db", "q.sqlite"]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("no campaign named `nope`"));
 }

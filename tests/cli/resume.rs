@@ -24,7 +24,11 @@ fn sigkill_at_random_moments_loses_and_duplicates_nothing() {
     let v0: Vec<f64> = (1..=10).map(|i| 100.0 * f64::from(i)).collect();
     let spec = d.write("resume.toml", &tiny_spec("resume", &v0, 4));
     let spec = spec.to_str().unwrap();
-    let seed = SystemTime::now().duration_since(UNIX_EPOCH).unwrap().as_nanos() as u64 | 1;
+    let seed = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64
+        | 1;
     eprintln!("kill-moment seed: {seed}");
     let mut rng = Rng(seed);
     let mut kills = 0;
@@ -66,11 +70,17 @@ fn sigkill_at_random_moments_loses_and_duplicates_nothing() {
         }
         assert!(start.elapsed() < Duration::from_secs(120), "did not finish");
     }
-    assert!(kills >= 3, "only {kills} kills: make the jobs slower or the waits shorter");
+    assert!(
+        kills >= 3,
+        "only {kills} kills: make the jobs slower or the waits shorter"
+    );
     let path = d.path("r.sqlite");
     check_consistent(&path);
     let c = db(&path);
-    assert_eq!(int(&c, "SELECT count(*) FROM jobs WHERE status = 'done'"), 40);
+    assert_eq!(
+        int(&c, "SELECT count(*) FROM jobs WHERE status = 'done'"),
+        40
+    );
     assert_eq!(int(&c, "SELECT count(*) FROM runs"), 40);
     assert_eq!(int(&c, "SELECT count(DISTINCT key) FROM runs"), 40);
     // Some jobs were interrupted and started again.

@@ -32,15 +32,24 @@ fn readme_queries() -> Vec<String> {
 #[test]
 fn stock_sqlite3_shell_runs_the_readme_queries() {
     let Ok(version) = Command::new("sqlite3").arg("--version").output() else {
-        panic!("the sqlite3 shell is not installed (apt-get install sqlite3; see .ci/needs-apt.txt)");
+        panic!(
+            "the sqlite3 shell is not installed (apt-get install sqlite3; see .ci/needs-apt.txt)"
+        );
     };
-    eprintln!("sqlite3 {}", String::from_utf8_lossy(&version.stdout).trim());
+    eprintln!(
+        "sqlite3 {}",
+        String::from_utf8_lossy(&version.stdout).trim()
+    );
     let d = Dir::new();
     // The README's queries name the campaign `demo`; a tiny stand-in has that name.
     d.write("demo.toml", &tiny_spec("demo", &[300.0, 900.0], 2));
     d.ok(&["run", "demo.toml", "--jobs", "2"]);
     let queries = readme_queries();
-    assert!(queries.len() >= 3, "README has {} SQL examples", queries.len());
+    assert!(
+        queries.len() >= 3,
+        "README has {} SQL examples",
+        queries.len()
+    );
     for sql in &queries {
         let out = Command::new("sqlite3")
             .args(["-bail", "-header", "shatter.sqlite", sql])
@@ -56,7 +65,10 @@ fn stock_sqlite3_shell_runs_the_readme_queries() {
     }
     // The shell sees the schema version and the tables.
     let out = Command::new("sqlite3")
-        .args(["shatter.sqlite", "PRAGMA user_version; SELECT count(*) FROM runs;"])
+        .args([
+            "shatter.sqlite",
+            "PRAGMA user_version; SELECT count(*) FROM runs;",
+        ])
         .current_dir(d.tmp.path())
         .output()
         .unwrap();

@@ -101,8 +101,19 @@ pub fn dump(conn: &Connection, sql: &str) -> Vec<String> {
 /// A digest of every table of the database (to show it is untouched).
 pub fn digest(path: &Path) -> Vec<String> {
     let conn = db(path);
-    let mut all = vec![format!("user_version {}", int(&conn, "PRAGMA user_version"))];
-    for t in ["campaigns", "campaign_jobs", "jobs", "runs", "fragments", "series", "breaks"] {
+    let mut all = vec![format!(
+        "user_version {}",
+        int(&conn, "PRAGMA user_version")
+    )];
+    for t in [
+        "campaigns",
+        "campaign_jobs",
+        "jobs",
+        "runs",
+        "fragments",
+        "series",
+        "breaks",
+    ] {
         all.push(format!("table {t}"));
         all.extend(dump(&conn, &format!("SELECT * FROM {t} ORDER BY 1, 2")));
     }
@@ -114,17 +125,33 @@ pub fn digest(path: &Path) -> Vec<String> {
 pub fn check_consistent(path: &Path) {
     let c = db(path);
     let q = |sql: &str| int(&c, sql);
-    assert_eq!(q("SELECT count(*) FROM jobs WHERE status = 'running'"), 0, "running jobs left");
+    assert_eq!(
+        q("SELECT count(*) FROM jobs WHERE status = 'running'"),
+        0,
+        "running jobs left"
+    );
     assert_eq!(
         q("SELECT count(*) FROM jobs WHERE status = 'done'"),
         q("SELECT count(*) FROM runs"),
         "one runs row per done job"
     );
-    assert_eq!(q("SELECT count(*) FROM runs r JOIN jobs j USING (key) WHERE j.status != 'done'"), 0);
+    assert_eq!(
+        q("SELECT count(*) FROM runs r JOIN jobs j USING (key) WHERE j.status != 'done'"),
+        0
+    );
     // Fragments exactly when a runs row, as many as n_fragments; same for breaks.
-    assert_eq!(q("SELECT count(*) FROM fragments WHERE key NOT IN (SELECT key FROM runs)"), 0);
-    assert_eq!(q("SELECT count(*) FROM series WHERE key NOT IN (SELECT key FROM runs)"), 0);
-    assert_eq!(q("SELECT count(*) FROM breaks WHERE key NOT IN (SELECT key FROM runs)"), 0);
+    assert_eq!(
+        q("SELECT count(*) FROM fragments WHERE key NOT IN (SELECT key FROM runs)"),
+        0
+    );
+    assert_eq!(
+        q("SELECT count(*) FROM series WHERE key NOT IN (SELECT key FROM runs)"),
+        0
+    );
+    assert_eq!(
+        q("SELECT count(*) FROM breaks WHERE key NOT IN (SELECT key FROM runs)"),
+        0
+    );
     assert_eq!(
         q("SELECT count(*) FROM runs r WHERE n_fragments != (SELECT count(*) FROM fragments f WHERE f.key = r.key)"),
         0,
@@ -147,7 +174,9 @@ pub fn check_consistent(path: &Path) {
         ("breaks", "key, beam"),
     ] {
         assert_eq!(
-            q(&format!("SELECT count(*) FROM (SELECT {cols} FROM {t} GROUP BY {cols} HAVING count(*) > 1)")),
+            q(&format!(
+                "SELECT count(*) FROM (SELECT {cols} FROM {t} GROUP BY {cols} HAVING count(*) > 1)"
+            )),
             0,
             "duplicate rows in {t}"
         );
