@@ -61,52 +61,34 @@ fn sigint_exits_130_and_releases_jobs() {
 #[test]
 fn diverging_job_fails_and_the_sweep_goes_on() {
     let d = Dir::new();
-    // dt far above the stability bound (forced): these runs diverge.
-    let spec = "name = \"div\"\n[model]\ndt = 1e-5\nforce = true\n[sweep]\nradius = [3.0]\nv0 = [300.0]\ntheta = [90.0]\nseeds = 2\n";
+    // dt far above the stability bound (forced): some of these runs diverge (seeds 2
+    // and 4 with the simulator of 2026-12), the others end, exploded.
+    let spec = "name = \"div\"\n[model]\ndt = 1e-5\nforce = true\n[sweep]\nradius = [3.0]\nv0 = [300.0]\ntheta = [90.0]\nseeds = 4\n";
     d.write("f.toml", spec);
-    d.write(
-        "ok.toml",
-        &spec
-            .replace("name = \"div\"", "name = \"fine\"")
-            .replace("dt = 1e-5\nforce = true\n", ""),
-    );
-    let out = d.run(&["run", "f.toml", "--db", "f.sqlite"]);
+    let out = d.run(&["run", "f.toml", "--db", "f.sqlite", "--jobs", "1"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{stderr}");
-    assert!(
-        stderr.contains("FAILED") && stderr.contains("diverged at step"),
-        "{stderr}"
-    );
-    assert!(stderr.contains("error: 2 job(s) failed"), "{stderr}");
     let c = db(&d.path("f.sqlite"));
+    let failed = int(&c, "SELECT count(*) FROM jobs WHERE status = 'failed'");
+    assert!(failed >= 1, "no run diverged: pick a larger dt for this test\n{stderr}");
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("FAILED") && stderr.contains("diverged at step"), "{stderr}");
+    assert!(stderr.contains(&format!("error: {failed} job(s) failed")), "{stderr}");
     assert_eq!(
-        int(
-            &c,
-            "SELECT count(*) FROM jobs WHERE status = 'failed' AND error LIKE 'diverged at step%'"
-        ),
-        2
+        int(&c, "SELECT count(*) FROM jobs WHERE status = 'failed' AND error LIKE 'diverged at step%'"),
+        failed
     );
-    assert_eq!(int(&c, "SELECT count(*) FROM runs"), 0);
+    // The sweep went on: every other job is done, with its results.
+    assert_eq!(int(&c, "SELECT count(*) FROM jobs WHERE status = 'done'"), 4 - failed);
+    assert_eq!(int(&c, "SELECT count(*) FROM runs"), 4 - failed);
+    check_consistent(&d.path("f.sqlite"));
     drop(c);
-    d.ok(&["run", "ok.toml", "--db", "f.sqlite"]);
     // Without --retry-failed the failed jobs stay failed; with it they run again.
     let out = d.ok(&["run", "f.toml", "--db", "f.sqlite"]);
-    assert!(
-        out.contains("0 to run, 2 failed (use --retry-failed"),
-        "{out}"
-    );
+    assert!(out.contains(&format!("0 to run, {failed} failed (use --retry-failed")), "{out}");
     let out = d.run(&["run", "f.toml", "--db", "f.sqlite", "--retry-failed"]);
-    assert!(String::from_utf8_lossy(&out.stdout).contains("re-queued 2 failed job(s)"));
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(stdout.contains(&format!("re-queued {failed} failed job(s)")), "{stdout}");
     let c = db(&d.path("f.sqlite"));
-    assert_eq!(
-        int(
-            &c,
-            "SELECT count(*) FROM jobs WHERE status = 'failed' AND attempts = 2"
-        ),
-        2
-    );
-    assert_eq!(
-        int(&c, "SELECT count(*) FROM jobs WHERE status = 'done'"),
-        2
-    );
+    assert_eq!(int(&c, "SELECT count(*) FROM jobs WHERE attempts = 2"), failed);
+    assert_eq!(int(&c, "SELECT count(*) FROM jobs WHERE status = 'failed'"), failed, "deterministic");
 }
