@@ -6,8 +6,9 @@ use std::path::Path;
 
 use serde_json::{Map, Value};
 
+use super::check::tidy;
 use super::key::job_key;
-use super::spec::{tidy, Spec, SpecError, Velocity};
+use super::spec::{Spec, SpecError, Velocity};
 use crate::sim::{Params, SimError, IMPACT_KEYS};
 
 /// One job: a resolved parameter set and its key.

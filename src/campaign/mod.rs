@@ -1,7 +1,9 @@
 //! Campaigns: a spec file (TOML, or JSON by extension) is parsed and validated
-//! ([`spec`]), expanded into fully resolved jobs ([`expand`]), each identified by a
-//! stable key ([`key`]); [`partition`] splits the jobs into shards by key.
+//! ([`spec`], with the value grammar in `check`), expanded into fully resolved jobs
+//! ([`expand`]), each identified by a stable key ([`key`]); [`partition`] splits the
+//! jobs into shards by key.
 
+mod check;
 pub mod expand;
 pub mod key;
 pub mod partition;

@@ -13,6 +13,9 @@ use serde::Serialize;
 use serde_json::{Map, Value};
 use thiserror::Error;
 
+use super::check::{
+    check_keys, kind, no_duplicates, number_list, positive_int, velocity_axis, Ctx,
+};
 use crate::sim::{Params, SimError, IMPACT_KEYS};
 
 /// Most values one sweep axis may have (a guard against a mistyped step).
@@ -87,33 +90,6 @@ pub struct Spec {
     pub sweep: Sweep,
     /// `[output] series_every`, if given.
     pub series_every: Option<u32>,
-}
-
-/// Context for the checks: the file name, for the messages.
-struct Ctx<'a> {
-    file: &'a str,
-}
-
-impl Ctx<'_> {
-    fn err(&self, key: impl Into<String>, reason: impl Into<String>) -> SpecError {
-        SpecError::Invalid {
-            file: self.file.to_string(),
-            key: key.into(),
-            reason: reason.into(),
-        }
-    }
-}
-
-/// A short description of a JSON value's type, for messages.
-fn kind(v: &Value) -> String {
-    match v {
-        Value::Null => "nothing".into(),
-        Value::Bool(b) => format!("the boolean {b}"),
-        Value::Number(n) => format!("the number {n}"),
-        Value::String(s) => format!("the string {s:?}"),
-        Value::Array(_) => "a list".into(),
-        Value::Object(_) => "a table".into(),
-    }
 }
 
 impl Spec {
@@ -278,28 +254,6 @@ fn toml_to_json(ctx: &Ctx, path: &str, v: toml::Value) -> Result<Value, SpecErro
     })
 }
 
-fn check_keys(
-    ctx: &Ctx,
-    path: &str,
-    m: &Map<String, Value>,
-    allowed: &[&str],
-) -> Result<(), SpecError> {
-    for k in m.keys() {
-        if !allowed.contains(&k.as_str()) {
-            let key = if path.is_empty() {
-                k.clone()
-            } else {
-                format!("{path}.{k}")
-            };
-            return Err(ctx.err(
-                key,
-                format!("unknown key (expected one of: {})", allowed.join(", ")),
-            ));
-        }
-    }
-    Ok(())
-}
-
 fn check_name(ctx: &Ctx, s: &str) -> Result<String, SpecError> {
     let ok_chars = s
         .chars()
@@ -422,149 +376,6 @@ fn check_sweep(ctx: &Ctx, m: &Map<String, Value>) -> Result<Sweep, SpecError> {
         ));
     }
     Ok(sweep)
-}
-
-fn positive_int(ctx: &Ctx, key: &str, v: &Value, max: u64) -> Result<u64, SpecError> {
-    match v.as_u64() {
-        Some(n) if (1..=max).contains(&n) => Ok(n),
-        _ => Err(ctx.err(
-            key,
-            format!("expected an integer in 1..={max}, got {}", kind(v)),
-        )),
-    }
-}
-
-fn number(ctx: &Ctx, key: &str, v: &Value) -> Result<f64, SpecError> {
-    v.as_f64()
-        .filter(|x| x.is_finite())
-        .ok_or_else(|| ctx.err(key, format!("expected a number, got {}", kind(v))))
-}
-
-/// A non-empty list of distinct numbers.
-fn number_list(ctx: &Ctx, key: &str, v: &Value) -> Result<Vec<f64>, SpecError> {
-    let a = v.as_array().ok_or_else(|| {
-        ctx.err(
-            key,
-            format!("expected a list of numbers (e.g. [10.0]), got {}", kind(v)),
-        )
-    })?;
-    if a.is_empty() {
-        return Err(ctx.err(key, "empty list"));
-    }
-    let out = a
-        .iter()
-        .enumerate()
-        .map(|(i, x)| number(ctx, &format!("{key}[{i}]"), x))
-        .collect::<Result<Vec<_>, _>>()?;
-    no_duplicates(ctx, key, &out)?;
-    Ok(out)
-}
-
-fn no_duplicates<T: PartialOrd + Copy + std::fmt::Display>(
-    ctx: &Ctx,
-    key: &str,
-    xs: &[T],
-) -> Result<(), SpecError> {
-    for (i, a) in xs.iter().enumerate() {
-        if xs[..i].iter().any(|b| b == a) {
-            return Err(ctx.err(key, format!("{a} is listed twice")));
-        }
-    }
-    Ok(())
-}
-
-/// Rounds to 10 significant digits, so that `from + i * step` gives 0.3, not
-/// 0.30000000000000004 (and thereby a clean, stable job key).
-pub(crate) fn tidy(x: f64) -> f64 {
-    format!("{x:.9e}").parse().unwrap_or(x)
-}
-
-/// A velocity axis: a list, `{from, to, step}` or `{log = [a, b, n]}`; all values > 0.
-fn velocity_axis(ctx: &Ctx, key: &str, v: &Value) -> Result<Vec<f64>, SpecError> {
-    let values = match v {
-        Value::Array(_) => number_list(ctx, key, v)?,
-        Value::Object(m) if m.contains_key("log") => {
-            check_keys(ctx, key, m, &["log"]).map_err(|_| {
-                ctx.err(
-                    key,
-                    "use either {from, to, step} or {log = [a, b, n]}, not both",
-                )
-            })?;
-            let k = format!("{key}.log");
-            let a = m["log"]
-                .as_array()
-                .filter(|a| a.len() == 3)
-                .ok_or_else(|| {
-                    ctx.err(
-                        &k,
-                        format!("expected [first, last, count], got {}", kind(&m["log"])),
-                    )
-                })?;
-            let lo = number(ctx, &format!("{k}[0]"), &a[0])?;
-            let hi = number(ctx, &format!("{k}[1]"), &a[1])?;
-            let n = positive_int(ctx, &format!("{k}[2]"), &a[2], MAX_AXIS_VALUES as u64)?;
-            if lo <= 0.0 {
-                return Err(ctx.err(&k, format!("the first value must be positive, got {lo}")));
-            }
-            if hi < lo {
-                return Err(ctx.err(&k, format!("inverted range: last {hi} is below first {lo}")));
-            }
-            if n < 2 || hi == lo {
-                return Err(ctx.err(&k, "needs first < last and a count of at least 2"));
-            }
-            let r = (hi / lo).ln();
-            (0..n)
-                .map(|i| tidy(lo * (r * i as f64 / (n - 1) as f64).exp()))
-                .collect()
-        }
-        Value::Object(m) => {
-            check_keys(ctx, key, m, &["from", "to", "step"])?;
-            let field = |f: &str| {
-                let k = format!("{key}.{f}");
-                m.get(f)
-                    .ok_or_else(|| ctx.err(&k, "missing (a range is {from, to, step})"))
-                    .and_then(|x| number(ctx, &k, x))
-            };
-            let (from, to, step) = (field("from")?, field("to")?, field("step")?);
-            if step <= 0.0 {
-                return Err(ctx.err(
-                    format!("{key}.step"),
-                    format!("must be positive, got {step}"),
-                ));
-            }
-            if to < from {
-                return Err(ctx.err(
-                    key,
-                    format!("inverted range: to = {to} is below from = {from}"),
-                ));
-            }
-            let n = ((to - from) / step * (1.0 + 1e-12) + 1e-9).floor() + 1.0;
-            if n > MAX_AXIS_VALUES as f64 {
-                return Err(ctx.err(
-                    format!("{key}.step"),
-                    format!("makes {n} values, more than {MAX_AXIS_VALUES}"),
-                ));
-            }
-            (0..n as usize)
-                .map(|i| tidy(from + step * i as f64))
-                .collect()
-        }
-        _ => {
-            return Err(ctx.err(
-                key,
-                format!(
-                    "expected a list, {{from, to, step}} or {{log = [a, b, n]}}, got {}",
-                    kind(v)
-                ),
-            ))
-        }
-    };
-    for &x in &values {
-        if x <= 0.0 {
-            return Err(ctx.err(key, format!("must be positive, got {x}")));
-        }
-    }
-    Ok(values)
 }
 
 #[cfg(test)]

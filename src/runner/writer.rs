@@ -81,9 +81,12 @@ impl Writer {
             };
             if last_renewal.elapsed() >= self.renew_every {
                 last_renewal = Instant::now();
-                if let Err(e) = self.store.renew_leases(&self.me, self.lease) {
-                    let _ = events.send(Stored::Fatal(e));
-                    break;
+                match self.store.renew_leases(&self.me, self.lease) {
+                    Ok(n) => tracing::debug!(jobs = n, "renewed leases"),
+                    Err(e) => {
+                        let _ = events.send(Stored::Fatal(e));
+                        break;
+                    }
                 }
             }
             let Some(request) = request else { continue };
@@ -98,6 +101,9 @@ impl Writer {
                         self.lease,
                     );
                     self.claim_seconds += t.elapsed().as_secs_f64();
+                    if let Ok(keys) = &got {
+                        tracing::debug!(asked = n, claimed = keys.len(), "claim");
+                    }
                     let _ = reply.send(got);
                 }
                 Request::Finished {
@@ -118,12 +124,14 @@ impl Writer {
                     };
                     match written {
                         Ok(kept) => {
+                            let store_seconds = t.elapsed().as_secs_f64();
+                            tracing::debug!(%key, kept, seconds, store_seconds, "stored");
                             let _ = events.send(Stored::Job {
                                 key,
                                 result,
                                 kept,
                                 seconds,
-                                store_seconds: t.elapsed().as_secs_f64(),
+                                store_seconds,
                             });
                         }
                         Err(e) => {

@@ -69,26 +69,54 @@ fn diverging_job_fails_and_the_sweep_goes_on() {
     let stderr = String::from_utf8_lossy(&out.stderr);
     let c = db(&d.path("f.sqlite"));
     let failed = int(&c, "SELECT count(*) FROM jobs WHERE status = 'failed'");
-    assert!(failed >= 1, "no run diverged: pick a larger dt for this test\n{stderr}");
+    assert!(
+        failed >= 1,
+        "no run diverged: pick a larger dt for this test\n{stderr}"
+    );
     assert_eq!(out.status.code(), Some(1), "{stderr}");
-    assert!(stderr.contains("FAILED") && stderr.contains("diverged at step"), "{stderr}");
-    assert!(stderr.contains(&format!("error: {failed} job(s) failed")), "{stderr}");
+    assert!(
+        stderr.contains("FAILED") && stderr.contains("diverged at step"),
+        "{stderr}"
+    );
+    assert!(
+        stderr.contains(&format!("error: {failed} job(s) failed")),
+        "{stderr}"
+    );
     assert_eq!(
-        int(&c, "SELECT count(*) FROM jobs WHERE status = 'failed' AND error LIKE 'diverged at step%'"),
+        int(
+            &c,
+            "SELECT count(*) FROM jobs WHERE status = 'failed' AND error LIKE 'diverged at step%'"
+        ),
         failed
     );
     // The sweep went on: every other job is done, with its results.
-    assert_eq!(int(&c, "SELECT count(*) FROM jobs WHERE status = 'done'"), 4 - failed);
+    assert_eq!(
+        int(&c, "SELECT count(*) FROM jobs WHERE status = 'done'"),
+        4 - failed
+    );
     assert_eq!(int(&c, "SELECT count(*) FROM runs"), 4 - failed);
     check_consistent(&d.path("f.sqlite"));
     drop(c);
     // Without --retry-failed the failed jobs stay failed; with it they run again.
     let out = d.ok(&["run", "f.toml", "--db", "f.sqlite"]);
-    assert!(out.contains(&format!("0 to run, {failed} failed (use --retry-failed")), "{out}");
+    assert!(
+        out.contains(&format!("0 to run, {failed} failed (use --retry-failed")),
+        "{out}"
+    );
     let out = d.run(&["run", "f.toml", "--db", "f.sqlite", "--retry-failed"]);
     let stdout = String::from_utf8_lossy(&out.stdout);
-    assert!(stdout.contains(&format!("re-queued {failed} failed job(s)")), "{stdout}");
+    assert!(
+        stdout.contains(&format!("re-queued {failed} failed job(s)")),
+        "{stdout}"
+    );
     let c = db(&d.path("f.sqlite"));
-    assert_eq!(int(&c, "SELECT count(*) FROM jobs WHERE attempts = 2"), failed);
-    assert_eq!(int(&c, "SELECT count(*) FROM jobs WHERE status = 'failed'"), failed, "deterministic");
+    assert_eq!(
+        int(&c, "SELECT count(*) FROM jobs WHERE attempts = 2"),
+        failed
+    );
+    assert_eq!(
+        int(&c, "SELECT count(*) FROM jobs WHERE status = 'failed'"),
+        failed,
+        "deterministic"
+    );
 }
