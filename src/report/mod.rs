@@ -1,4 +1,20 @@
-//! Reports: tables (Markdown, CSV), plots (SVG) and crack-pattern pictures.
+//! Reports: everything `shatter report` derives from the store for one campaign.
+//! [`data`] reads it with SQL, [`fits`] runs the estimators and assembles
+//! `fits.json`, [`tables`] renders Markdown and CSV, [`figures`] and
+//! [`distributions`] draw the SVG plots (with [`plots`]) and crack patterns (with
+//! [`pictures`]), [`markdown`] writes `report.md`, [`build`] ties them together.
 
+pub mod build;
+pub mod data;
+pub mod distributions;
+pub mod error;
+pub mod figures;
+pub mod fits;
+pub mod markdown;
 pub mod pictures;
 pub mod plots;
+pub mod tables;
+
+pub use build::{write_report, ReportSummary};
+pub use error::ReportError;
+pub use fits::FitOptions;

@@ -1,0 +1,111 @@
+//! Writing a whole report: load the campaign, run the fits, write `fits.json`, the
+//! CSV tables, the figures and `report.md` into one folder.
+
+use std::path::{Path, PathBuf};
+
+use rusqlite::Connection;
+
+use super::data::{load, load_details};
+use super::distributions::{mass_figures, velocity_figures};
+use super::error::{write_file, ReportError, Result};
+use super::figures::{choose, crack_figures, observable_figures, series_figures, FigureSet};
+use super::fits::{fit_all, to_json, FitOptions, GroupFits};
+use super::markdown::{render, ReportParts};
+use super::tables::{
+    critical_table, log_fit_table, missing_table, points_table, scaling_table, tau_table,
+};
+
+/// What a written report holds.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReportSummary {
+    /// The folder written.
+    pub dir: PathBuf,
+    /// Finished runs used.
+    pub runs: usize,
+    /// Grid points lacking runs.
+    pub incomplete_points: usize,
+    /// Figures written.
+    pub figures: usize,
+    /// Figures that could not be drawn.
+    pub missing_figures: usize,
+    /// Estimates that could not be made (`notes` of `fits.json`).
+    pub notes: usize,
+    /// CSV files written.
+    pub tables: usize,
+}
+
+/// Writes the report of campaign `name` from `conn` into `dir` (created if needed).
+/// `db` names the database in the report.
+pub fn write_report(
+    conn: &Connection,
+    name: &str,
+    db: &str,
+    dir: &Path,
+    opts: &FitOptions,
+) -> Result<ReportSummary> {
+    let data = load(conn, name, db)?;
+    let fits = fit_all(&data, opts);
+    let json = to_json(name, &data, &fits);
+    std::fs::create_dir_all(dir).map_err(|source| ReportError::Io {
+        path: dir.display().to_string(),
+        source,
+    })?;
+    let pretty = serde_json::to_string_pretty(&json).unwrap_or_else(|_| json.to_string());
+    write_file(&dir.join("fits.json"), &(pretty + "\n"))?;
+
+    let all_points: Vec<_> = data.points.iter().collect();
+    let points = points_table(
+        "points",
+        "Seed averages per grid point (mean and standard error)",
+        &all_points,
+    );
+    let missing = missing_table(&data);
+    let critical = critical_table(&fits);
+    let nf = log_fit_table("nf_fit", "N_f", &fits, |g: &GroupFits| &g.nf);
+    let damage = log_fit_table("damage_fit", "d", &fits, |g: &GroupFits| &g.damage);
+    let tau = tau_table(&fits);
+    let scaling = scaling_table(&fits);
+    let tables = [&points, &missing, &critical, &nf, &damage, &tau, &scaling];
+    for t in tables {
+        write_file(&dir.join(format!("{}.csv", t.name)), &t.to_csv())?;
+    }
+
+    let chosen = choose(&data, &fits);
+    let keys: Vec<String> = chosen
+        .iter()
+        .flatten()
+        .map(|c| data.runs[c.run].key.clone())
+        .collect();
+    let details = load_details(conn, &keys)?;
+    let mut set = FigureSet::new(dir);
+    observable_figures(&mut set, &data, &fits)?;
+    mass_figures(&mut set, &data, &fits)?;
+    velocity_figures(&mut set, &data, &fits)?;
+    series_figures(&mut set, &data, &fits, &chosen, &details)?;
+    crack_figures(&mut set, &data, &fits, &chosen, &details)?;
+
+    let md = render(&ReportParts {
+        data: &data,
+        fits: &fits,
+        json: &json,
+        missing: &missing,
+        critical: &critical,
+        nf: &nf,
+        damage: &damage,
+        tau: &tau,
+        scaling: &scaling,
+        figures: &set.made,
+        missing_figures: &set.missing,
+        db,
+    });
+    write_file(&dir.join("report.md"), &md)?;
+    Ok(ReportSummary {
+        dir: dir.to_path_buf(),
+        runs: data.runs.len(),
+        incomplete_points: missing.rows.len(),
+        figures: set.made.len(),
+        missing_figures: set.missing.len(),
+        notes: json["notes"].as_array().map_or(0, Vec::len),
+        tables: tables.len(),
+    })
+}

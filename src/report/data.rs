@@ -1,0 +1,674 @@
+//! Loading one campaign's results from the store with plain SQL: one query per table,
+//! no per-row round trips. Means and standard errors over seeds per (R, theta, v0)
+//! are aggregated in SQL (two passes in one statement: the group means, then the sum
+//! of squared deviations from them, which stays accurate where a sum of squares would
+//! cancel). The per-run rows and fragments that the estimators need are read in one
+//! query each; time series, broken beams and parameters only for the few jobs that
+//! are drawn.
+
+use std::collections::HashMap;
+
+use rusqlite::{params, Connection};
+
+use super::error::{ReportError, Result};
+use crate::sim::Break;
+
+/// The campaign row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CampaignInfo {
+    /// The campaign's name.
+    pub name: String,
+    /// Its description.
+    pub description: String,
+    /// The spec file it was registered from.
+    pub spec_file: String,
+}
+
+/// One finished run of the campaign (observables as stored).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunRow {
+    /// Job key.
+    pub key: String,
+    /// Disc radius R (cm).
+    pub radius: f64,
+    /// Impact angle to the horizontal (degrees).
+    pub theta: f64,
+    /// Impact speed v0 (cm/s).
+    pub v0: f64,
+    /// Normal speed v_n = v0 sin(theta) (cm/s).
+    pub vn: f64,
+    /// Lattice seed.
+    pub seed: i64,
+    /// Polygons of the disc.
+    pub n_polygons: i64,
+    /// Total mass (g).
+    pub m_total: f64,
+    /// Largest fragment mass (g).
+    pub m_max: f64,
+    /// Second-largest fragment mass (g).
+    pub m_2nd: f64,
+    /// Average fragment mass M2/M1 (g).
+    pub m_avg: f64,
+    /// Number of fragments.
+    pub n_fragments: i64,
+    /// Damage ratio d (dimensionless).
+    pub damage_ratio: f64,
+    /// Impact energy E0 (erg).
+    pub e0: f64,
+    /// Specific energy E0/m_tot (erg/g).
+    pub specific_energy: f64,
+}
+
+impl RunRow {
+    /// Typical polygon mass m_tot / N_polygons (g).
+    pub fn unit_mass(&self) -> f64 {
+        self.m_total / self.n_polygons.max(1) as f64
+    }
+}
+
+/// Mean and standard error of the mean over the seeds of one grid point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Stat {
+    /// Mean.
+    pub mean: f64,
+    /// Standard error of the mean (sample sd / sqrt(n)); `None` for a single run.
+    pub se: Option<f64>,
+}
+
+impl Stat {
+    /// From the mean, the sum of squared deviations and the count.
+    fn from_moments(mean: f64, ssd: f64, n: usize) -> Stat {
+        let se = (n > 1).then(|| (ssd.max(0.0) / (n - 1) as f64 / n as f64).sqrt());
+        Stat { mean, se }
+    }
+}
+
+/// The seed averages at one grid point (R, theta, v0).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PointStats {
+    /// Disc radius R (cm).
+    pub radius: f64,
+    /// Impact angle (degrees).
+    pub theta: f64,
+    /// Impact speed v0 (cm/s).
+    pub v0: f64,
+    /// Normal speed v_n (cm/s).
+    pub vn: f64,
+    /// Finished runs (seeds) averaged.
+    pub runs: usize,
+    /// Mean specific energy E0/m_tot (erg/g).
+    pub specific_energy: f64,
+    /// m_max / m_tot.
+    pub m_max: Stat,
+    /// m_2nd / m_tot.
+    pub m_2nd: Stat,
+    /// (M2/M1) / m_tot.
+    pub m_avg: Stat,
+    /// N_f.
+    pub n_fragments: Stat,
+    /// Damage ratio d.
+    pub damage: Stat,
+    /// e_kinetic_final / e0.
+    pub e_kinetic: Stat,
+    /// Plate force peak (dyn per cm of thickness).
+    pub plate_force: Stat,
+}
+
+/// Job counts by status at one grid point (R, theta, v0) of the campaign.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridStatus {
+    /// Disc radius R (cm).
+    pub radius: f64,
+    /// Impact angle (degrees).
+    pub theta: f64,
+    /// Impact speed v0 (cm/s).
+    pub v0: f64,
+    /// Jobs (seeds) of the point.
+    pub jobs: usize,
+    /// Done jobs.
+    pub done: usize,
+    /// Pending jobs.
+    pub pending: usize,
+    /// Running jobs.
+    pub running: usize,
+    /// Failed jobs.
+    pub failed: usize,
+}
+
+/// How many finished runs one code version and model version made.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VersionCount {
+    /// `jobs.code_version` (`None` if not recorded).
+    pub code_version: Option<String>,
+    /// `jobs.model_version`.
+    pub model_version: i64,
+    /// Finished runs.
+    pub runs: usize,
+}
+
+/// The fragments of one run, largest first.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RunFragments {
+    /// Masses (g).
+    pub mass: Vec<f64>,
+    /// Centre-of-mass velocity, x (cm/s).
+    pub vx: Vec<f64>,
+    /// Centre-of-mass velocity, y (cm/s).
+    pub vy: Vec<f64>,
+}
+
+/// Everything the report needs of one campaign.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CampaignData {
+    /// The campaign.
+    pub info: CampaignInfo,
+    /// Finished runs, ordered by (R, theta, v0, seed).
+    pub runs: Vec<RunRow>,
+    /// Fragments of each run (parallel to `runs`).
+    pub fragments: Vec<RunFragments>,
+    /// Seed averages per grid point with at least one finished run, ordered.
+    pub points: Vec<PointStats>,
+    /// Job counts per grid point (every point of the campaign), ordered.
+    pub grid: Vec<GridStatus>,
+    /// Code and model versions of the finished runs.
+    pub versions: Vec<VersionCount>,
+}
+
+impl CampaignData {
+    /// Grid points with fewer finished runs than jobs.
+    pub fn incomplete(&self) -> impl Iterator<Item = &GridStatus> {
+        self.grid.iter().filter(|g| g.done < g.jobs)
+    }
+}
+
+/// Loads campaign `name`. Errors if the campaign does not exist or has no finished
+/// run; `db` names the database in messages.
+pub fn load(conn: &Connection, name: &str, db: &str) -> Result<CampaignData> {
+    let info = load_info(conn, name, db)?;
+    let grid = load_grid(conn, name)?;
+    let total = |f: fn(&GridStatus) -> usize| grid.iter().map(f).sum::<usize>();
+    if total(|g| g.done) == 0 {
+        return Err(ReportError::NoRuns {
+            name: name.to_string(),
+            jobs: total(|g| g.jobs),
+            pending: total(|g| g.pending),
+            running: total(|g| g.running),
+            failed: total(|g| g.failed),
+        });
+    }
+    let runs = load_runs(conn, name)?;
+    let fragments = load_fragments(conn, name, &runs)?;
+    let points = load_points(conn, name)?;
+    let versions = load_versions(conn, name)?;
+    Ok(CampaignData {
+        info,
+        runs,
+        fragments,
+        points,
+        grid,
+        versions,
+    })
+}
+
+fn load_info(conn: &Connection, name: &str, db: &str) -> Result<CampaignInfo> {
+    let mut stmt =
+        conn.prepare("SELECT name, description, spec_file FROM campaigns WHERE name = ?1")?;
+    let found = stmt
+        .query_map([name], |r| {
+            Ok(CampaignInfo {
+                name: r.get(0)?,
+                description: r.get(1)?,
+                spec_file: r.get(2)?,
+            })
+        })?
+        .next()
+        .transpose()?;
+    match found {
+        Some(info) => Ok(info),
+        None => {
+            let mut stmt = conn.prepare("SELECT name FROM campaigns ORDER BY name")?;
+            let known = stmt
+                .query_map([], |r| r.get::<_, String>(0))?
+                .collect::<rusqlite::Result<Vec<_>>>()?;
+            Err(ReportError::UnknownCampaign {
+                name: name.to_string(),
+                db: db.to_string(),
+                known,
+            })
+        }
+    }
+}
+
+fn load_grid(conn: &Connection, name: &str) -> Result<Vec<GridStatus>> {
+    let mut stmt = conn.prepare(
+        "SELECT j.radius, j.theta, j.v0, COUNT(*),
+                SUM(j.status = 'done'), SUM(j.status = 'pending'),
+                SUM(j.status = 'running'), SUM(j.status = 'failed')
+         FROM campaign_jobs cj JOIN jobs j ON j.key = cj.key
+         WHERE cj.campaign = ?1
+         GROUP BY j.radius, j.theta, j.v0
+         ORDER BY j.radius, j.theta DESC, j.v0",
+    )?;
+    let rows = stmt
+        .query_map([name], |r| {
+            Ok(GridStatus {
+                radius: r.get(0)?,
+                theta: r.get(1)?,
+                v0: r.get(2)?,
+                jobs: r.get::<_, i64>(3)? as usize,
+                done: r.get::<_, i64>(4)? as usize,
+                pending: r.get::<_, i64>(5)? as usize,
+                running: r.get::<_, i64>(6)? as usize,
+                failed: r.get::<_, i64>(7)? as usize,
+            })
+        })?
+        .collect::<rusqlite::Result<Vec<_>>>()?;
+    Ok(rows)
+}
+
+fn load_runs(conn: &Connection, name: &str) -> Result<Vec<RunRow>> {
+    let mut stmt = conn.prepare(
+        "SELECT key, radius, theta, v0, vn, seed, n_polygons, m_total, m_max, m_2nd,
+                m_avg, n_fragments, damage_ratio, e0, specific_energy
+         FROM campaign_points WHERE campaign = ?1
+         ORDER BY radius, theta DESC, v0, seed",
+    )?;
+    let rows = stmt
+        .query_map([name], |r| {
+            Ok(RunRow {
+                key: r.get(0)?,
+                radius: r.get(1)?,
+                theta: r.get(2)?,
+                v0: r.get(3)?,
+                vn: r.get(4)?,
+                seed: r.get(5)?,
+                n_polygons: r.get(6)?,
+                m_total: r.get(7)?,
+                m_max: r.get(8)?,
+                m_2nd: r.get(9)?,
+                m_avg: r.get(10)?,
+                n_fragments: r.get(11)?,
+                damage_ratio: r.get(12)?,
+                e0: r.get(13)?,
+                specific_energy: r.get(14)?,
+            })
+        })?
+        .collect::<rusqlite::Result<Vec<_>>>()?;
+    Ok(rows)
+}
+
+fn load_fragments(conn: &Connection, name: &str, runs: &[RunRow]) -> Result<Vec<RunFragments>> {
+    let index: HashMap<&str, usize> = runs
+        .iter()
+        .enumerate()
+        .map(|(i, r)| (r.key.as_str(), i))
+        .collect();
+    let mut out = vec![RunFragments::default(); runs.len()];
+    let mut stmt = conn.prepare(
+        "SELECT f.key, f.mass, f.vx, f.vy
+         FROM campaign_jobs cj JOIN fragments f ON f.key = cj.key
+         WHERE cj.campaign = ?1
+         ORDER BY f.key, f.idx",
+    )?;
+    let mut rows = stmt.query([name])?;
+    let mut last: Option<(String, usize)> = None;
+    while let Some(r) = rows.next()? {
+        let key = r.get_ref(0)?.as_str().map_err(rusqlite::Error::from)?;
+        let slot = match &last {
+            Some((k, i)) if k == key => Some(*i),
+            _ => {
+                let i = index.get(key).copied();
+                last = i.map(|i| (key.to_string(), i));
+                i
+            }
+        };
+        if let Some(i) = slot {
+            let f = &mut out[i];
+            f.mass.push(r.get(1)?);
+            f.vx.push(r.get(2)?);
+            f.vy.push(r.get(3)?);
+        }
+    }
+    Ok(out)
+}
+
+fn load_points(conn: &Connection, name: &str) -> Result<Vec<PointStats>> {
+    // The observables per run, normalised as in the tables.
+    const OBS: [&str; 7] = [
+        "m_max / m_total",
+        "m_2nd / m_total",
+        "m_avg / m_total",
+        "n_fragments",
+        "damage_ratio",
+        "e_kinetic_final / e0",
+        "plate_force_max",
+    ];
+    let cols: Vec<String> = OBS
+        .iter()
+        .enumerate()
+        .map(|(k, e)| format!("{e} AS o{k}"))
+        .collect();
+    let means: Vec<String> = (0..OBS.len()).map(|k| format!("AVG(o{k}) AS o{k}")).collect();
+    let outer: Vec<String> = (0..OBS.len())
+        .map(|k| format!("m.o{k}, SUM((p.o{k} - m.o{k}) * (p.o{k} - m.o{k}))"))
+        .collect();
+    let sql = format!(
+        "WITH p AS (SELECT radius, theta, v0, vn, specific_energy, {cols}
+                    FROM campaign_points WHERE campaign = ?1),
+              m AS (SELECT radius, theta, v0, COUNT(*) AS n, AVG(vn) AS vn,
+                           AVG(specific_energy) AS se, {means}
+                    FROM p GROUP BY radius, theta, v0)
+         SELECT m.radius, m.theta, m.v0, m.n, m.vn, m.se, {outer}
+         FROM m JOIN p ON p.radius = m.radius AND p.theta = m.theta AND p.v0 = m.v0
+         GROUP BY m.radius, m.theta, m.v0
+         ORDER BY m.radius, m.theta DESC, m.v0",
+        cols = cols.join(", "),
+        means = means.join(", "),
+        outer = outer.join(", "),
+    );
+    let mut stmt = conn.prepare(&sql)?;
+    let rows = stmt
+        .query_map(params![name], |r| {
+            let n = r.get::<_, i64>(3)? as usize;
+            let stat = |k: usize| -> rusqlite::Result<Stat> {
+                Ok(Stat::from_moments(r.get(6 + 2 * k)?, r.get(7 + 2 * k)?, n))
+            };
+            Ok(PointStats {
+                radius: r.get(0)?,
+                theta: r.get(1)?,
+                v0: r.get(2)?,
+                runs: n,
+                vn: r.get(4)?,
+                specific_energy: r.get(5)?,
+                m_max: stat(0)?,
+                m_2nd: stat(1)?,
+                m_avg: stat(2)?,
+                n_fragments: stat(3)?,
+                damage: stat(4)?,
+                e_kinetic: stat(5)?,
+                plate_force: stat(6)?,
+            })
+        })?
+        .collect::<rusqlite::Result<Vec<_>>>()?;
+    Ok(rows)
+}
+
+fn load_versions(conn: &Connection, name: &str) -> Result<Vec<VersionCount>> {
+    let mut stmt = conn.prepare(
+        "SELECT j.code_version, j.model_version, COUNT(*)
+         FROM campaign_jobs cj JOIN jobs j ON j.key = cj.key
+         JOIN runs r ON r.key = j.key
+         WHERE cj.campaign = ?1
+         GROUP BY j.code_version, j.model_version
+         ORDER BY j.model_version, j.code_version",
+    )?;
+    let rows = stmt
+        .query_map([name], |r| {
+            Ok(VersionCount {
+                code_version: r.get(0)?,
+                model_version: r.get(1)?,
+                runs: r.get::<_, i64>(2)? as usize,
+            })
+        })?
+        .collect::<rusqlite::Result<Vec<_>>>()?;
+    Ok(rows)
+}
+
+/// The time series of one run.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct RunSeries {
+    /// Time (s).
+    pub t: Vec<f64>,
+    /// Plate force (dyn per cm of thickness).
+    pub plate_force: Vec<f64>,
+    /// Kinetic energy (erg).
+    pub e_kinetic: Vec<f64>,
+}
+
+/// What the pictures of a chosen job need.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct JobDetail {
+    /// `jobs.params_json`.
+    pub params_json: String,
+    /// Time series.
+    pub series: RunSeries,
+    /// Broken beams, in the order they broke.
+    pub breaks: Vec<Break>,
+}
+
+/// Loads parameters, time series and broken beams of the jobs `keys` (one query per
+/// table; the keys travel as one JSON array).
+pub fn load_details(conn: &Connection, keys: &[String]) -> Result<HashMap<String, JobDetail>> {
+    let list = serde_json::Value::from(keys.to_vec()).to_string();
+    let mut out: HashMap<String, JobDetail> = HashMap::new();
+    {
+        let mut stmt = conn.prepare(
+            "SELECT key, params_json FROM jobs WHERE key IN (SELECT value FROM json_each(?1))",
+        )?;
+        let mut rows = stmt.query([&list])?;
+        while let Some(r) = rows.next()? {
+            out.entry(r.get(0)?).or_default().params_json = r.get(1)?;
+        }
+    }
+    {
+        let mut stmt = conn.prepare(
+            "SELECT key, t, plate_force, e_kinetic FROM series
+             WHERE key IN (SELECT value FROM json_each(?1)) ORDER BY key, idx",
+        )?;
+        let mut rows = stmt.query([&list])?;
+        while let Some(r) = rows.next()? {
+            let s = &mut out.entry(r.get(0)?).or_default().series;
+            s.t.push(r.get(1)?);
+            s.plate_force.push(r.get(2)?);
+            s.e_kinetic.push(r.get(3)?);
+        }
+    }
+    {
+        let mut stmt = conn.prepare(
+            "SELECT key, beam, i, j, t, step FROM breaks
+             WHERE key IN (SELECT value FROM json_each(?1)) ORDER BY key, idx",
+        )?;
+        let mut rows = stmt.query([&list])?;
+        while let Some(r) = rows.next()? {
+            out.entry(r.get(0)?).or_default().breaks.push(Break {
+                beam: r.get::<_, i64>(1)? as u32,
+                i: r.get::<_, i64>(2)? as u32,
+                j: r.get::<_, i64>(3)? as u32,
+                t: r.get(4)?,
+                step: r.get::<_, i64>(5)? as u64,
+            });
+        }
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+pub(crate) mod testdb {
+    //! A synthetic in-memory store for the report's unit tests.
+
+    use rusqlite::{params, Connection};
+
+    /// One synthetic run.
+    #[derive(Debug, Clone)]
+    pub struct FakeRun {
+        pub radius: f64,
+        pub theta: f64,
+        pub v0: f64,
+        pub seed: i64,
+        pub m_max: f64,
+        pub m_2nd: f64,
+        pub n_fragments: i64,
+        pub damage: f64,
+        pub plate_force: f64,
+        /// Fragment masses (largest first) and velocities.
+        pub fragments: Vec<(f64, f64, f64)>,
+    }
+
+    /// A fresh in-memory database with the schema.
+    pub fn empty() -> Connection {
+        let conn = Connection::open_in_memory().unwrap();
+        conn.execute_batch(include_str!("../../migrations/0001_initial.sql"))
+            .unwrap();
+        conn
+    }
+
+    /// Inserts campaign `name` with `runs` (done) and `pending` (jobs without runs).
+    pub fn insert(conn: &Connection, name: &str, runs: &[FakeRun], pending: &[FakeRun]) {
+        conn.execute(
+            "INSERT INTO campaigns VALUES (?1, 'synthetic', 'x.toml', '{}', '{}', 'now', 'now')",
+            [name],
+        )
+        .unwrap();
+        let m_total = 100.0;
+        for (i, r) in runs.iter().chain(pending).enumerate() {
+            let done = i < runs.len();
+            let key = format!("{name}-{i}");
+            let vn = r.v0 * r.theta.to_radians().sin();
+            conn.execute(
+                "INSERT INTO jobs (key, model_version, radius, v0, theta, seed, vn, params_json,
+                                   status, code_version, created_at)
+                 VALUES (?1, 1, ?2, ?3, ?4, ?5, ?6, '{}', ?7, 'test+abc', 'now')",
+                params![
+                    key,
+                    r.radius,
+                    r.v0,
+                    r.theta,
+                    r.seed,
+                    vn,
+                    if done { "done" } else { "pending" }
+                ],
+            )
+            .unwrap();
+            conn.execute(
+                "INSERT INTO campaign_jobs VALUES (?1, ?2, ?3)",
+                params![name, key, i as i64],
+            )
+            .unwrap();
+            if !done {
+                continue;
+            }
+            let rest: Vec<f64> = r.fragments.iter().skip(1).map(|f| f.0).collect();
+            let m1: f64 = rest.iter().sum();
+            let m2: f64 = rest.iter().map(|m| m * m).sum();
+            let e0 = 0.5 * m_total * r.v0 * r.v0;
+            conn.execute(
+                "INSERT INTO runs VALUES (?1, 1, 100, 200, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10,
+                                          ?11, ?12, 0, ?13, 0.001, 0, 1000, 1e-6, 0.01,
+                                          'left_plate', 0.1, 1e6)",
+                params![
+                    key,
+                    (r.damage * 200.0).round() as i64,
+                    r.damage,
+                    r.n_fragments,
+                    m_total,
+                    r.m_max,
+                    r.m_2nd,
+                    m1,
+                    m2,
+                    if m1 > 0.0 { m2 / m1 } else { 0.0 },
+                    e0,
+                    0.25 * e0,
+                    r.plate_force,
+                ],
+            )
+            .unwrap();
+            for (k, f) in r.fragments.iter().enumerate() {
+                conn.execute(
+                    "INSERT INTO fragments VALUES (?1, ?2, ?3, 1, 0, 0, ?4, ?5)",
+                    params![key, k as i64, f.0, f.1, f.2],
+                )
+                .unwrap();
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::testdb::*;
+    use super::*;
+
+    fn run(v0: f64, seed: i64, m_max: f64, force: f64) -> FakeRun {
+        FakeRun {
+            radius: 3.0,
+            theta: 90.0,
+            v0,
+            seed,
+            m_max,
+            m_2nd: 1.0,
+            n_fragments: 3,
+            damage: 0.1,
+            plate_force: force,
+            fragments: vec![(m_max, 0.0, 1.0), (1.0, 2.0, -3.0), (0.5, -1.0, 4.0)],
+        }
+    }
+
+    #[test]
+    fn means_and_standard_errors_are_aggregated_per_point() {
+        let conn = empty();
+        // v0 = 100: m_max 80, 90, 70 (mean 80, sd 10, se 10/sqrt 3); force 1e8 + 1, +2,
+        // +3 (se 1/sqrt 3: no cancellation at 1e8); v0 = 200: a single run.
+        let runs = vec![
+            run(100.0, 1, 80.0, 1e8 + 1.0),
+            run(100.0, 2, 90.0, 1e8 + 2.0),
+            run(100.0, 3, 70.0, 1e8 + 3.0),
+            run(200.0, 1, 50.0, 2e8),
+        ];
+        insert(&conn, "c", &runs, &[run(300.0, 1, 1.0, 1.0)]);
+        let d = load(&conn, "c", "mem").unwrap();
+        assert_eq!(d.runs.len(), 4);
+        assert_eq!(d.points.len(), 2);
+        let p = &d.points[0];
+        assert_eq!((p.v0, p.runs), (100.0, 3));
+        assert!((p.m_max.mean - 0.8).abs() < 1e-12);
+        let se = 0.1 / 3f64.sqrt();
+        assert!((p.m_max.se.unwrap() - se).abs() < 1e-12, "{:?}", p.m_max);
+        assert!((p.plate_force.se.unwrap() - 1.0 / 3f64.sqrt()).abs() < 1e-6);
+        assert!((p.e_kinetic.mean - 0.25).abs() < 1e-12);
+        assert!((p.m_avg.mean - (1.25 / 1.5) / 100.0).abs() < 1e-12);
+        assert_eq!(d.points[1].m_max.se, None);
+        // Fragments per run, largest first.
+        assert_eq!(d.fragments[0].mass, vec![80.0, 1.0, 0.5]);
+        assert_eq!(d.fragments[3].vy, vec![1.0, -3.0, 4.0]);
+        // The pending point is missing.
+        let missing: Vec<f64> = d.incomplete().map(|g| g.v0).collect();
+        assert_eq!(missing, vec![300.0]);
+        assert_eq!(d.versions.len(), 1);
+        assert_eq!(d.versions[0].runs, 4);
+        assert_eq!(d.versions[0].code_version.as_deref(), Some("test+abc"));
+    }
+
+    #[test]
+    fn unknown_and_empty_campaigns_are_errors() {
+        let conn = empty();
+        insert(&conn, "empty", &[], &[run(100.0, 1, 1.0, 1.0)]);
+        let e = load(&conn, "nope", "mem").unwrap_err().to_string();
+        assert!(e.contains("no campaign named `nope`") && e.contains("empty"), "{e}");
+        let e = load(&conn, "empty", "mem").unwrap_err().to_string();
+        assert!(e.contains("no finished runs") && e.contains("1 pending"), "{e}");
+    }
+
+    #[test]
+    fn details_are_loaded_for_the_chosen_keys_only() {
+        let conn = empty();
+        insert(&conn, "c", &[run(100.0, 1, 80.0, 1.0)], &[]);
+        conn.execute(
+            "INSERT INTO series VALUES ('c-0', 0, 0.0, 5.0, 7.0), ('c-0', 1, 1e-3, 6.0, 3.0)",
+            [],
+        )
+        .unwrap();
+        conn.execute(
+            "INSERT INTO breaks VALUES ('c-0', 0, 4, 1, 2, 2e-4, 20)",
+            [],
+        )
+        .unwrap();
+        let d = load_details(&conn, &["c-0".to_string()]).unwrap();
+        let j = &d["c-0"];
+        assert_eq!(j.params_json, "{}");
+        assert_eq!(j.series.t, vec![0.0, 1e-3]);
+        assert_eq!(j.series.e_kinetic, vec![7.0, 3.0]);
+        assert_eq!(j.breaks.len(), 1);
+        assert_eq!((j.breaks[0].beam, j.breaks[0].step), (4, 20));
+        assert!(load_details(&conn, &["other".to_string()]).unwrap().is_empty());
+    }
+}

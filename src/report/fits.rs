@@ -1,0 +1,586 @@
+//! Runs the estimators of [`crate::analysis`] over a loaded campaign and assembles
+//! `fits.json`.
+//!
+//! Per (R, theta): the critical point by the three criteria (per-seed values
+//! normalised by m_tot, bootstrap over seeds); the *primary* critical point used
+//! downstream is the first of m_2nd peak, M2/M1 peak, m_max inflection that could be
+//! located. With it: the N_f and d log/linear fits on both sides, and tau (log-binned
+//! least squares and maximum likelihood) at the grid velocity nearest v0_c and at
+//! every grid velocity above it, from the fragments pooled over seeds without each
+//! run's largest. Across the campaign: the velocity-distribution collapse exponents
+//! (MODEL.md section 6) at the largest angle and the largest radius with at least two
+//! velocities above v_c; gamma and lambda2 over R at the common velocity nearest
+//! 400 cm/s (the paper's).
+//!
+//! An estimate that cannot be made is kept as its reason: in `fits.json` its numbers
+//! are `null` and a `notes` entry says why.
+
+use serde_json::{json, Map, Value};
+
+use super::data::{CampaignData, RunRow};
+use crate::analysis::powerlaw::pool_without_largest;
+use crate::analysis::{
+    collapse, critical_point, fit_binned, fit_log_linear, fit_mle, BinnedFit, BinnedOptions,
+    Collapse, CollapseGroup, CollapseOptions, CriticalMethod, CriticalPoint, CriticalRun,
+    LocateOptions, LogLinearFit, MleFit, MleOptions, Observation, ScalingForm, SideFit,
+};
+
+/// An estimate, or the reason it could not be made.
+pub type Estimate<T> = std::result::Result<T, String>;
+
+/// Sizes of the resampling of the estimators (the report's speed knob).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitOptions {
+    /// Bootstrap replicates of the critical point (default: 200).
+    pub critical_bootstrap: usize,
+    /// Goodness-of-fit replicates of the tau MLE at the critical velocity (default:
+    /// 100); above it 0 (no p-value) to keep the report fast.
+    pub gof_replicates: usize,
+    /// Bootstrap replicates of the velocity collapse (default: 40).
+    pub collapse_bootstrap: usize,
+    /// The velocity at which gamma and lambda2 are sought over R (cm/s; default:
+    /// 400, the paper's): the common velocity nearest it is used.
+    pub radius_scaling_v0: f64,
+}
+
+impl Default for FitOptions {
+    fn default() -> Self {
+        FitOptions {
+            critical_bootstrap: 200,
+            gof_replicates: 100,
+            collapse_bootstrap: 40,
+            radius_scaling_v0: 400.0,
+        }
+    }
+}
+
+/// tau at one velocity by both estimators.
+#[derive(Debug, Clone)]
+pub struct TauAt {
+    /// Impact speed (cm/s).
+    pub v0: f64,
+    /// Whether this is the grid velocity nearest the critical point.
+    pub at_critical: bool,
+    /// Runs pooled.
+    pub runs: usize,
+    /// Pooled fragment masses without each run's largest (g).
+    pub masses: Vec<f64>,
+    /// Least squares on the log-binned histogram.
+    pub ls: Estimate<BinnedFit>,
+    /// Maximum likelihood.
+    pub mle: Estimate<MleFit>,
+}
+
+/// The fits of one (R, theta).
+#[derive(Debug, Clone)]
+pub struct GroupFits {
+    /// Disc radius R (cm).
+    pub radius: f64,
+    /// Impact angle (degrees).
+    pub theta: f64,
+    /// Indices into [`CampaignData::runs`] of this group's runs.
+    pub runs: Vec<usize>,
+    /// Typical polygon mass m_tot / N_polygons, averaged over the runs (g).
+    pub unit_mass: f64,
+    /// The critical point by each criterion.
+    pub critical: Vec<(CriticalMethod, Estimate<CriticalPoint>)>,
+    /// The primary critical point (see the module docs).
+    pub primary: Estimate<CriticalPoint>,
+    /// N_f fits.
+    pub nf: Estimate<LogLinearFit>,
+    /// Damage fits.
+    pub damage: Estimate<LogLinearFit>,
+    /// tau per velocity (empty when there is no critical point).
+    pub tau: Vec<TauAt>,
+}
+
+/// One collapse fit with what it was made on.
+#[derive(Debug, Clone)]
+pub struct CollapseFit {
+    /// The control values (v0 in cm/s, or R in cm) of the groups.
+    pub controls: Vec<f64>,
+    /// The runs (indices into [`CampaignData::runs`]) of each group.
+    pub members: Vec<Vec<usize>>,
+    /// The fit.
+    pub fit: Estimate<Collapse>,
+}
+
+/// The velocity-distribution scaling.
+#[derive(Debug, Clone)]
+pub struct Scaling {
+    /// The radius of the v0 collapse (cm), if any.
+    pub radius: Option<f64>,
+    /// The angle of both collapses (degrees), if any.
+    pub theta: Option<f64>,
+    /// n(v_x) over v0: alpha.
+    pub vx: Estimate<CollapseFit>,
+    /// n(v_y) over v0: beta, lambda1.
+    pub vy: Estimate<CollapseFit>,
+    /// The common v0 of the collapse over R (cm/s), if any.
+    pub v0: Option<f64>,
+    /// n(v_y) over R: gamma, lambda2.
+    pub vy_radius: Estimate<CollapseFit>,
+}
+
+/// Every fit of a campaign.
+#[derive(Debug, Clone)]
+pub struct Fits {
+    /// Per (R, theta), ordered by R, then theta descending.
+    pub groups: Vec<GroupFits>,
+    /// The velocity scaling.
+    pub scaling: Scaling,
+}
+
+/// Splits the (sorted) runs into (R, theta) groups: (radius, theta, run indices).
+pub fn groups(runs: &[RunRow]) -> Vec<(f64, f64, Vec<usize>)> {
+    let mut out: Vec<(f64, f64, Vec<usize>)> = Vec::new();
+    for (i, r) in runs.iter().enumerate() {
+        match out.last_mut() {
+            Some((rad, th, v)) if *rad == r.radius && *th == r.theta => v.push(i),
+            _ => out.push((r.radius, r.theta, vec![i])),
+        }
+    }
+    out
+}
+
+/// The distinct v0 of `idx` (ascending) with the run indices at each.
+pub(crate) fn by_velocity(runs: &[RunRow], idx: &[usize]) -> Vec<(f64, Vec<usize>)> {
+    let mut sorted = idx.to_vec();
+    sorted.sort_by(|&a, &b| runs[a].v0.total_cmp(&runs[b].v0));
+    let mut out: Vec<(f64, Vec<usize>)> = Vec::new();
+    for i in sorted {
+        match out.last_mut() {
+            Some((v, list)) if *v == runs[i].v0 => list.push(i),
+            _ => out.push((runs[i].v0, vec![i])),
+        }
+    }
+    out
+}
+
+/// Runs every estimator on `data`.
+pub fn fit_all(data: &CampaignData, opts: &FitOptions) -> Fits {
+    let groups: Vec<GroupFits> = groups(&data.runs)
+        .into_iter()
+        .map(|(radius, theta, idx)| fit_group(data, radius, theta, idx, opts))
+        .collect();
+    let scaling = fit_scaling(data, &groups, opts);
+    Fits { groups, scaling }
+}
+
+fn fit_group(
+    data: &CampaignData,
+    radius: f64,
+    theta: f64,
+    idx: Vec<usize>,
+    opts: &FitOptions,
+) -> GroupFits {
+    let runs: Vec<&RunRow> = idx.iter().map(|&i| &data.runs[i]).collect();
+    let unit_mass = runs.iter().map(|r| r.unit_mass()).sum::<f64>() / runs.len().max(1) as f64;
+    let crit_runs: Vec<CriticalRun> = runs
+        .iter()
+        .map(|r| CriticalRun {
+            v0: r.v0,
+            m_max: r.m_max / r.m_total,
+            m_2nd: r.m_2nd / r.m_total,
+            m2_over_m1: r.m_avg / r.m_total,
+        })
+        .collect();
+    let locate = LocateOptions {
+        bootstrap: opts.critical_bootstrap,
+        ..LocateOptions::default()
+    };
+    let critical: Vec<(CriticalMethod, Estimate<CriticalPoint>)> = CriticalMethod::ALL
+        .iter()
+        .map(|&m| {
+            let c = critical_point(&crit_runs, theta, m, &locate).map_err(|e| e.to_string());
+            (m, c)
+        })
+        .collect();
+    let primary = critical
+        .iter()
+        .find_map(|(_, c)| c.as_ref().ok().copied())
+        .ok_or_else(|| "no criterion located the critical point".to_string());
+    let obs = |f: fn(&RunRow) -> f64| -> Vec<Observation> {
+        runs.iter()
+            .map(|r| Observation {
+                vn: r.vn,
+                value: f(r),
+            })
+            .collect()
+    };
+    let (nf, damage) = match &primary {
+        Ok(c) => (
+            Ok(fit_log_linear(
+                &obs(|r| r.n_fragments as f64),
+                c.vn_c,
+                c.vn_c_err,
+            )),
+            Ok(fit_log_linear(&obs(|r| r.damage_ratio), c.vn_c, c.vn_c_err)),
+        ),
+        Err(e) => (Err(e.clone()), Err(e.clone())),
+    };
+    let tau = match &primary {
+        Ok(c) => fit_taus(data, &idx, c.v0_c, unit_mass, opts),
+        Err(_) => Vec::new(),
+    };
+    GroupFits {
+        radius,
+        theta,
+        runs: idx,
+        unit_mass,
+        critical,
+        primary,
+        nf,
+        damage,
+        tau,
+    }
+}
+
+/// tau at the grid velocity nearest `v0_c` (in ln v0) and at every one above it.
+fn fit_taus(
+    data: &CampaignData,
+    idx: &[usize],
+    v0_c: f64,
+    unit_mass: f64,
+    opts: &FitOptions,
+) -> Vec<TauAt> {
+    let levels = by_velocity(&data.runs, idx);
+    let nearest = levels
+        .iter()
+        .map(|(v, _)| *v)
+        .min_by(|a, b| (a / v0_c).ln().abs().total_cmp(&(b / v0_c).ln().abs()));
+    levels
+        .iter()
+        .filter(|(v, _)| Some(*v) == nearest || *v > v0_c)
+        .map(|(v0, at)| {
+            let at_critical = Some(*v0) == nearest;
+            let per_run: Vec<Vec<f64>> = at.iter().map(|&i| data.fragments[i].mass.clone()).collect();
+            let masses = pool_without_largest(&per_run);
+            let ls = fit_binned(
+                &masses,
+                &BinnedOptions {
+                    unit_mass: Some(unit_mass),
+                    ..BinnedOptions::default()
+                },
+            )
+            .map_err(|e| e.to_string());
+            let mle = fit_mle(
+                &masses,
+                &MleOptions {
+                    m_min_floor: Some(3.0 * unit_mass),
+                    gof_replicates: if at_critical { opts.gof_replicates } else { 0 },
+                    ..MleOptions::default()
+                },
+            )
+            .map_err(|e| e.to_string());
+            TauAt {
+                v0: *v0,
+                at_critical,
+                runs: at.len(),
+                masses,
+                ls,
+                mle,
+            }
+        })
+        .collect()
+}
+
+/// Velocity components of every fragment, per run, of the runs `at`.
+fn components(data: &CampaignData, at: &[usize], y: bool) -> Vec<Vec<f64>> {
+    at.iter()
+        .map(|&i| {
+            let f = &data.fragments[i];
+            if y {
+                f.vy.clone()
+            } else {
+                f.vx.clone()
+            }
+        })
+        .collect()
+}
+
+fn fit_scaling(data: &CampaignData, groups: &[GroupFits], opts: &FitOptions) -> Scaling {
+    let copts = CollapseOptions {
+        bootstrap: opts.collapse_bootstrap,
+        ..CollapseOptions::default()
+    };
+    let theta = groups.iter().map(|g| g.theta).max_by(f64::total_cmp);
+    // The v0 collapse: the largest R at that theta with two velocities above v_c.
+    let mut chosen: Option<(&GroupFits, Vec<(f64, Vec<usize>)>)> = None;
+    let mut why = "no (R, theta) has a critical point".to_string();
+    for g in groups.iter().rev().filter(|g| Some(g.theta) == theta) {
+        let Ok(c) = &g.primary else { continue };
+        let above: Vec<(f64, Vec<usize>)> = by_velocity(&data.runs, &g.runs)
+            .into_iter()
+            .filter(|(v, _)| *v >= c.v0_c)
+            .collect();
+        if above.len() >= 2 {
+            chosen = Some((g, above));
+            break;
+        }
+        why = format!(
+            "fewer than two velocities above v_c at theta = {} deg",
+            g.theta
+        );
+    }
+    let fit_over_v0 = |y: bool, form: ScalingForm| -> Estimate<CollapseFit> {
+        let (_, levels) = chosen.as_ref().ok_or_else(|| why.clone())?;
+        let gs: Vec<CollapseGroup> = levels
+            .iter()
+            .map(|(v, at)| CollapseGroup {
+                control: *v,
+                runs: components(data, at, y),
+            })
+            .collect();
+        Ok(CollapseFit {
+            controls: levels.iter().map(|(v, _)| *v).collect(),
+            members: levels.iter().map(|(_, at)| at.clone()).collect(),
+            fit: collapse(&gs, form, &copts).map_err(|e| e.to_string()),
+        })
+    };
+    let vx = fit_over_v0(false, ScalingForm::Scale);
+    let vy = fit_over_v0(true, ScalingForm::ShiftScale);
+
+    // The R collapse: at theta, the velocity shared by the most radii (at least
+    // two), nearest radius_scaling_v0.
+    let mut v0_radii: Vec<(f64, Vec<(f64, Vec<usize>)>)> = Vec::new();
+    for g in groups.iter().filter(|g| Some(g.theta) == theta) {
+        for (v, at) in by_velocity(&data.runs, &g.runs) {
+            match v0_radii.iter_mut().find(|(x, _)| *x == v) {
+                Some((_, list)) => list.push((g.radius, at)),
+                None => v0_radii.push((v, vec![(g.radius, at)])),
+            }
+        }
+    }
+    let most = v0_radii.iter().map(|(_, l)| l.len()).max().unwrap_or(0);
+    let target = opts.radius_scaling_v0;
+    let common = v0_radii
+        .iter()
+        .filter(|(_, l)| l.len() == most && most >= 2)
+        .min_by(|a, b| {
+            (a.0 / target)
+                .ln()
+                .abs()
+                .total_cmp(&(b.0 / target).ln().abs())
+        });
+    let vy_radius = match common {
+        None => Err("needs at least two radii at a common velocity".to_string()),
+        Some((_, list)) => {
+            let gs: Vec<CollapseGroup> = list
+                .iter()
+                .map(|(r, at)| CollapseGroup {
+                    control: *r,
+                    runs: components(data, at, true),
+                })
+                .collect();
+            Ok(CollapseFit {
+                controls: list.iter().map(|(r, _)| *r).collect(),
+                members: list.iter().map(|(_, at)| at.clone()).collect(),
+                fit: collapse(&gs, ScalingForm::ShiftScale, &copts).map_err(|e| e.to_string()),
+            })
+        }
+    };
+    Scaling {
+        radius: chosen.as_ref().map(|(g, _)| g.radius),
+        theta,
+        vx,
+        vy,
+        v0: common.map(|(v, _)| *v),
+        vy_radius,
+    }
+}
+
+/// The collapse of an optional fit, or the reason there is none.
+pub fn collapse_of(f: &Estimate<CollapseFit>) -> Estimate<&Collapse> {
+    match f {
+        Ok(c) => c.fit.as_ref().map_err(|e| e.clone()),
+        Err(e) => Err(e.clone()),
+    }
+}
+
+/// A JSON number, or `null` for a non-finite value.
+fn num(x: f64) -> Value {
+    serde_json::Number::from_f64(x).map_or(Value::Null, Value::Number)
+}
+
+fn opt(x: Option<f64>) -> Value {
+    x.map_or(Value::Null, num)
+}
+
+/// Collects `notes` entries.
+struct Notes(Vec<Value>);
+
+impl Notes {
+    fn add(&mut self, what: &str, at: &[(&str, f64)], reason: &str) {
+        let mut m = Map::new();
+        m.insert("what".into(), what.into());
+        for (k, v) in at {
+            m.insert((*k).into(), num(*v));
+        }
+        m.insert("reason".into(), reason.into());
+        self.0.push(Value::Object(m));
+    }
+}
+
+fn side_json(radius: f64, theta: f64, side: &str, f: Option<&SideFit>) -> Value {
+    json!({
+        "radius": num(radius),
+        "theta": num(theta),
+        "side": side,
+        "slope": opt(f.map(|f| f.slope)),
+        "slope_err": opt(f.map(|f| f.slope_err)),
+        "intercept": opt(f.map(|f| f.intercept)),
+        "intercept_err": opt(f.map(|f| f.intercept_err)),
+        "r2": opt(f.map(|f| f.r2)),
+        "n": f.map(|f| f.n),
+    })
+}
+
+fn log_fit_json(
+    what: &str,
+    g: &GroupFits,
+    fit: &Estimate<LogLinearFit>,
+    notes: &mut Notes,
+) -> Vec<Value> {
+    let at = [("radius", g.radius), ("theta", g.theta)];
+    let sides: [(&str, Estimate<&SideFit>); 2] = match fit {
+        Ok(f) => [
+            (
+                "above",
+                f.above.as_ref().map_err(|e| e.to_string()),
+            ),
+            (
+                "below",
+                f.below.as_ref().map_err(|e| e.to_string()),
+            ),
+        ],
+        Err(e) => [("above", Err(e.clone())), ("below", Err(e.clone()))],
+    };
+    sides
+        .into_iter()
+        .map(|(side, f)| {
+            if let Err(e) = &f {
+                notes.add(&format!("{what} ({side} v_c)"), &at, e);
+            }
+            side_json(g.radius, g.theta, side, f.ok())
+        })
+        .collect()
+}
+
+/// Assembles `fits.json` for campaign `name`.
+pub fn to_json(name: &str, data: &CampaignData, fits: &Fits) -> Value {
+    let mut notes = Notes(Vec::new());
+    let mut critical = Vec::new();
+    let mut tau = Vec::new();
+    let mut nf = Vec::new();
+    let mut damage = Vec::new();
+    for g in &fits.groups {
+        let at = [("radius", g.radius), ("theta", g.theta)];
+        for (m, c) in &g.critical {
+            let ok = c.as_ref().ok();
+            if let Err(e) = c {
+                notes.add(&format!("critical point ({})", m.name()), &at, e);
+            }
+            critical.push(json!({
+                "radius": num(g.radius),
+                "theta": num(g.theta),
+                "method": m.name(),
+                "v0_c": opt(ok.map(|c| c.v0_c)),
+                "v0_c_err": opt(ok.map(|c| c.v0_c_err)),
+                "vn_c": opt(ok.map(|c| c.vn_c)),
+                "vn_c_err": opt(ok.map(|c| c.vn_c_err)),
+                "specific_energy_c": opt(ok.map(|c| c.specific_energy_c)),
+                "specific_energy_c_err": opt(ok.map(|c| c.specific_energy_c_err)),
+                "runs": g.runs.len(),
+            }));
+        }
+        if let Err(e) = &g.primary {
+            notes.add("tau", &at, &format!("no critical point: {e}"));
+        }
+        nf.extend(log_fit_json("N_f fit", g, &g.nf, &mut notes));
+        damage.extend(log_fit_json("damage fit", g, &g.damage, &mut notes));
+        for t in &g.tau {
+            let at = [("radius", g.radius), ("theta", g.theta), ("v0", t.v0)];
+            if let Err(e) = &t.ls {
+                notes.add("tau (ls)", &at, e);
+            }
+            if let Err(e) = &t.mle {
+                notes.add("tau (mle)", &at, e);
+            }
+            let ls = t.ls.as_ref().ok();
+            let mle = t.mle.as_ref().ok();
+            tau.push(json!({
+                "radius": num(g.radius),
+                "theta": num(g.theta),
+                "v0": num(t.v0),
+                "method": "ls",
+                "tau": opt(ls.map(|f| f.tau)),
+                "tau_err": opt(ls.map(|f| f.tau_err)),
+                "m_min": opt(ls.map(|f| f.m_lo)),
+                "m_hi": opt(ls.map(|f| f.m_hi)),
+                "n": ls.map(|f| f.n_in_range),
+                "r2": opt(ls.map(|f| f.r2)),
+                "at_critical": t.at_critical,
+                "runs": t.runs,
+            }));
+            tau.push(json!({
+                "radius": num(g.radius),
+                "theta": num(g.theta),
+                "v0": num(t.v0),
+                "method": "mle",
+                "tau": opt(mle.map(|f| f.tau)),
+                "tau_err": opt(mle.map(|f| f.tau_err)),
+                "m_min": opt(mle.map(|f| f.m_min)),
+                "n": mle.map(|f| f.n_tail),
+                "p_value": opt(mle.and_then(|f| f.p_value)),
+                "at_critical": t.at_critical,
+                "runs": t.runs,
+            }));
+        }
+    }
+    let s = &fits.scaling;
+    let vx = collapse_of(&s.vx);
+    let vy = collapse_of(&s.vy);
+    let vr = collapse_of(&s.vy_radius);
+    for (what, e) in [
+        ("velocity scaling alpha (n(v_x) over v0)", &vx),
+        ("velocity scaling beta, lambda1 (n(v_y) over v0)", &vy),
+        ("velocity scaling gamma, lambda2 (n(v_y) over R)", &vr),
+    ] {
+        if let Err(e) = e {
+            notes.add(what, &[], e);
+        }
+    }
+    let (vx, vy, vr) = (vx.ok(), vy.ok(), vr.ok());
+    let scaling = json!({
+        "alpha": opt(vx.map(|c| c.exponent)),
+        "alpha_err": opt(vx.map(|c| c.exponent_err)),
+        "beta": opt(vy.map(|c| c.exponent)),
+        "beta_err": opt(vy.map(|c| c.exponent_err)),
+        "lambda1": opt(vy.and_then(|c| c.shift)),
+        "lambda1_err": opt(vy.and_then(|c| c.shift_err)),
+        "gamma": opt(vr.map(|c| c.exponent)),
+        "gamma_err": opt(vr.map(|c| c.exponent_err)),
+        "lambda2": opt(vr.and_then(|c| c.shift)),
+        "lambda2_err": opt(vr.and_then(|c| c.shift_err)),
+        "radius": opt(s.radius),
+        "theta": opt(s.theta),
+        "v0": opt(s.v0),
+    });
+    let versions: Vec<Value> = data
+        .versions
+        .iter()
+        .map(|v| json!({"code_version": v.code_version, "model_version": v.model_version, "runs": v.runs}))
+        .collect();
+    json!({
+        "campaign": name,
+        "runs": data.runs.len(),
+        "versions": versions,
+        "critical_points": critical,
+        "tau": tau,
+        "nf_fit": nf,
+        "damage_fit": damage,
+        "velocity_scaling": scaling,
+        "notes": notes.0,
+    })
+}

@@ -1,0 +1,264 @@
+//! `report.md`: what ran (runs, grid, code and model versions), what is missing (grid
+//! points without their runs, estimates that could not be made and why, figures that
+//! could not be drawn), the fits, the figures inline with the number of runs behind
+//! each, and the per-point tables.
+
+use std::fmt::Write;
+
+use serde_json::Value;
+
+use super::data::CampaignData;
+use super::figures::{theta_label, Figure, MissingFigure, Section};
+use super::fits::Fits;
+use super::tables::{fmt_num, points_table, Table};
+
+/// Everything `report.md` is made of.
+pub struct ReportParts<'a> {
+    /// The loaded campaign.
+    pub data: &'a CampaignData,
+    /// The fits.
+    pub fits: &'a Fits,
+    /// `fits.json` (its `notes` are listed as missing estimates).
+    pub json: &'a Value,
+    /// Grid points without all their runs.
+    pub missing: &'a Table,
+    /// Critical points.
+    pub critical: &'a Table,
+    /// N_f fits.
+    pub nf: &'a Table,
+    /// Damage fits.
+    pub damage: &'a Table,
+    /// tau.
+    pub tau: &'a Table,
+    /// Velocity scaling.
+    pub scaling: &'a Table,
+    /// Figures written.
+    pub figures: &'a [Figure],
+    /// Figures that could not be drawn.
+    pub missing_figures: &'a [MissingFigure],
+    /// The database, as given.
+    pub db: &'a str,
+}
+
+fn distinct(mut v: Vec<f64>) -> Vec<f64> {
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
+}
+
+fn list(v: &[f64]) -> String {
+    v.iter().map(|x| fmt_num(*x)).collect::<Vec<_>>().join(", ")
+}
+
+fn section_title(s: Section) -> &'static str {
+    match s {
+        Section::Masses => "Fragment masses against the impact speed",
+        Section::Counts => "Number of fragments and damage",
+        Section::MassDistribution => "Fragment-mass distributions",
+        Section::Velocities => "Fragment velocity distributions",
+        Section::TimeSeries => "Plate force and kinetic energy",
+        Section::CrackPatterns => "Crack patterns",
+    }
+}
+
+fn note_line(n: &Value) -> String {
+    let mut at = Vec::new();
+    for (k, unit) in [("radius", " cm"), ("theta", "°"), ("v0", " cm/s")] {
+        if let Some(x) = n.get(k).and_then(Value::as_f64) {
+            let name = match k {
+                "radius" => "R",
+                "theta" => "θ",
+                _ => "v0",
+            };
+            at.push(format!("{name} = {}{unit}", fmt_num(x)));
+        }
+    }
+    let what = n.get("what").and_then(Value::as_str).unwrap_or("?");
+    let reason = n.get("reason").and_then(Value::as_str).unwrap_or("?");
+    if at.is_empty() {
+        format!("- {what}: {reason}")
+    } else {
+        format!("- {what} at {}: {reason}", at.join(", "))
+    }
+}
+
+fn table(w: &mut String, t: &Table) {
+    let _ = writeln!(w, "### {}\n", t.title);
+    if t.rows.is_empty() {
+        let _ = writeln!(w, "(no rows)\n");
+    } else {
+        let _ = writeln!(w, "{}", t.to_markdown());
+    }
+    let _ = writeln!(w, "CSV: `{}.csv`\n", t.name);
+}
+
+/// Renders `report.md`.
+pub fn render(p: &ReportParts) -> String {
+    let d = p.data;
+    let mut out = String::new();
+    let w = &mut out;
+    let _ = writeln!(w, "# Report: {}\n", d.info.name);
+    if !d.info.description.is_empty() {
+        let _ = writeln!(w, "{}\n", d.info.description);
+    }
+    let jobs: usize = d.grid.iter().map(|g| g.jobs).sum();
+    let seeds = {
+        let mut s: Vec<i64> = d.runs.iter().map(|r| r.seed).collect();
+        s.sort_unstable();
+        s.dedup();
+        s.len()
+    };
+    let _ = writeln!(w, "## What ran\n");
+    let _ = writeln!(
+        w,
+        "- Database `{}`, campaign spec `{}`.",
+        p.db, d.info.spec_file
+    );
+    let _ = writeln!(
+        w,
+        "- {} finished runs of {} jobs, at {} of {} grid points; {} distinct seeds.",
+        d.runs.len(),
+        jobs,
+        d.points.len(),
+        d.grid.len(),
+        seeds
+    );
+    let _ = writeln!(
+        w,
+        "- R = {} cm; θ = {}°; v0 = {} cm/s.",
+        list(&distinct(d.grid.iter().map(|g| g.radius).collect())),
+        list(&distinct(d.grid.iter().map(|g| g.theta).collect())),
+        list(&distinct(d.grid.iter().map(|g| g.v0).collect()))
+    );
+    let _ = writeln!(w, "- Made by:");
+    for v in &d.versions {
+        let _ = writeln!(
+            w,
+            "  - code version `{}`, model version {}: {} runs",
+            v.code_version.as_deref().unwrap_or("(not recorded)"),
+            v.model_version,
+            v.runs
+        );
+    }
+    let _ = writeln!(
+        w,
+        "- This report: `shatter report` {}.\n",
+        crate::code_version()
+    );
+
+    let _ = writeln!(w, "## What is missing\n");
+    let incomplete = p.missing;
+    if incomplete.rows.is_empty() {
+        let _ = writeln!(w, "Every job of the campaign is done.\n");
+    } else {
+        let _ = writeln!(
+            w,
+            "{} grid points lack some or all of their runs (`missing.csv`); the estimates \
+             below use the runs that are there.\n",
+            incomplete.rows.len()
+        );
+        let _ = writeln!(w, "{}", incomplete.to_markdown());
+    }
+    let notes = p.json.get("notes").and_then(Value::as_array);
+    match notes {
+        Some(n) if !n.is_empty() => {
+            let _ = writeln!(
+                w,
+                "Estimates that could not be made ({}; `null` in `fits.json`):\n",
+                n.len()
+            );
+            for note in n {
+                let _ = writeln!(w, "{}", note_line(note));
+            }
+            let _ = writeln!(w);
+        }
+        _ => {
+            let _ = writeln!(w, "Every estimate could be made.\n");
+        }
+    }
+    if !p.missing_figures.is_empty() {
+        let _ = writeln!(w, "Figures that could not be drawn:\n");
+        for m in p.missing_figures {
+            let _ = writeln!(w, "- {}: {}", m.title, m.reason);
+        }
+        let _ = writeln!(w);
+    }
+
+    let _ = writeln!(w, "## Critical points\n");
+    let _ = writeln!(
+        w,
+        "Located between grid points by a local parabola (in ln v0, 5 points) around the \
+         peak of mean m_2nd/m_tot (`m2nd_peak`), the peak of mean (M2/M1)/m_tot \
+         (`m2_m1_peak`) and the steepest descent of mean m_max/m_tot (`mmax_inflection`); \
+         errors: bootstrap over seeds. The fits below use the first criterion that could be \
+         located (in this order):\n"
+    );
+    for g in &p.fits.groups {
+        let which = match &g.primary {
+            Ok(c) => format!(
+                "`{}`, v0_c = {} cm/s, from {} runs",
+                c.method.name(),
+                fmt_num(c.v0_c),
+                c.runs
+            ),
+            Err(e) => format!("none ({e})"),
+        };
+        let _ = writeln!(
+            w,
+            "- R = {} cm, {}: {which}",
+            fmt_num(g.radius),
+            theta_label(g.theta)
+        );
+    }
+    let _ = writeln!(w);
+    table(w, p.critical);
+    let _ = writeln!(w, "## Number of fragments and damage ratio fits\n");
+    table(w, p.nf);
+    table(w, p.damage);
+    let _ = writeln!(w, "## Fragment-mass exponent τ\n");
+    let _ = writeln!(
+        w,
+        "Least squares (`ls`) on the log-binned histogram from 3 polygon masses to the \
+         first sparse bin or the hump of large fragments; maximum likelihood (`mle`, \
+         Clauset-Shalizi-Newman) with m_min by the KS distance (at least 3 polygon masses), \
+         error (τ-1)/√n, goodness-of-fit p-value (bootstrap) at the critical velocity.\n"
+    );
+    table(w, p.tau);
+    let _ = writeln!(w, "## Velocity-distribution scaling\n");
+    table(w, p.scaling);
+
+    let _ = writeln!(w, "## Figures\n");
+    let mut sections: Vec<Section> = p.figures.iter().map(|f| f.section).collect();
+    sections.sort();
+    sections.dedup();
+    for s in sections {
+        let _ = writeln!(w, "### {}\n", section_title(s));
+        for f in p.figures.iter().filter(|f| f.section == s) {
+            let _ = writeln!(w, "![{}]({})\n", f.title, f.file);
+            let _ = writeln!(
+                w,
+                "*{}* {} ({} runs.)\n",
+                f.title, f.caption, f.runs
+            );
+        }
+    }
+
+    let _ = writeln!(w, "## Seed averages per grid point\n");
+    let _ = writeln!(
+        w,
+        "Mean ± standard error over the seeds; all points in `points.csv`. M2/M1 leaves \
+         the largest fragment out.\n"
+    );
+    for g in &p.fits.groups {
+        let pts: Vec<_> = d
+            .points
+            .iter()
+            .filter(|q| q.radius == g.radius && q.theta == g.theta)
+            .collect();
+        let title = format!("R = {} cm, {}", fmt_num(g.radius), theta_label(g.theta));
+        let t = points_table("points", &title, &pts);
+        let _ = writeln!(w, "### {title} ({} runs)\n", g.runs.len());
+        let _ = writeln!(w, "{}", t.to_markdown());
+    }
+    out
+}

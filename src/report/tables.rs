@@ -1,0 +1,612 @@
+//! Tables of the report and their two renderings: Markdown for `report.md` (values
+//! with their standard errors as `x ± e`, rounded to the error's second significant
+//! digit) and RFC 4180 CSV for machines (full precision, the error in its own
+//! `NAME_err` column, missing values empty). Also the report's tables themselves:
+//! seed averages per grid point, critical points, log-fits, tau, velocity scaling and
+//! missing grid points.
+
+use std::fmt::Write;
+
+use super::data::{CampaignData, GridStatus, PointStats, Stat};
+use super::fits::{collapse_of, Estimate, Fits};
+use crate::analysis::{LogLinearFit, SideFit};
+
+/// One cell of a table.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Cell {
+    /// A number.
+    Num(f64),
+    /// An integer.
+    Int(i64),
+    /// Text.
+    Text(String),
+    /// A value with its standard error (`None`: not known, e.g. one seed).
+    Est(f64, Option<f64>),
+    /// No value (an estimate that could not be made).
+    Missing,
+}
+
+impl Cell {
+    fn stat(s: &Stat) -> Cell {
+        Cell::Est(s.mean, s.se)
+    }
+
+    fn opt(x: Option<f64>) -> Cell {
+        x.map_or(Cell::Missing, Cell::Num)
+    }
+}
+
+/// A column: its name (also the CSV header), unit, and whether its cells carry an
+/// error ([`Cell::Est`]; the CSV then has a second column `NAME_err`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Column {
+    /// Name, e.g. `m_max/m_tot`.
+    pub name: String,
+    /// Unit, e.g. `cm/s`; empty for dimensionless.
+    pub unit: String,
+    /// Whether the column holds values with errors.
+    pub err: bool,
+}
+
+impl Column {
+    /// A column of plain values.
+    pub fn new(name: &str, unit: &str) -> Column {
+        Column {
+            name: name.into(),
+            unit: unit.into(),
+            err: false,
+        }
+    }
+
+    /// A column of values with errors.
+    pub fn est(name: &str, unit: &str) -> Column {
+        Column {
+            err: true,
+            ..Column::new(name, unit)
+        }
+    }
+}
+
+/// A table: a file stem for its CSV, a title, columns and rows.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Table {
+    /// File stem of the CSV (`NAME.csv`).
+    pub name: String,
+    /// Title (Markdown heading text).
+    pub title: String,
+    /// Columns.
+    pub columns: Vec<Column>,
+    /// Rows, one cell per column.
+    pub rows: Vec<Vec<Cell>>,
+}
+
+/// Formats a number for reading: 4 significant digits, scientific notation outside
+/// [1e-3, 1e5).
+pub fn fmt_num(x: f64) -> String {
+    if !x.is_finite() {
+        return format!("{x}");
+    }
+    if x == 0.0 {
+        return "0".into();
+    }
+    let mag = x.abs().log10().floor() as i32;
+    if !(-3..5).contains(&mag) {
+        return format!("{x:.3e}");
+    }
+    let decimals = (3 - mag).max(0) as usize;
+    format!("{x:.decimals$}")
+}
+
+/// Formats `x ± err` with the error to two significant digits and the value to the
+/// same decimal place; scientific values share one exponent: `(1.234 ± 0.056)e8`.
+pub fn fmt_est(x: f64, err: Option<f64>) -> String {
+    let Some(e) = err.filter(|e| e.is_finite() && *e > 0.0 && x.is_finite()) else {
+        return match err {
+            Some(e) if e == 0.0 => format!("{} ± 0", fmt_num(x)),
+            _ => fmt_num(x),
+        };
+    };
+    let big = x.abs().max(e);
+    let mag = big.log10().floor() as i32;
+    let (scale, suffix) = if (-3..5).contains(&mag) {
+        (0, String::new())
+    } else {
+        (mag, format!("e{mag}"))
+    };
+    let (xs, es) = (x / 10f64.powi(scale), e / 10f64.powi(scale));
+    let decimals = (1 - es.log10().floor() as i32).max(0) as usize;
+    if suffix.is_empty() {
+        format!("{xs:.decimals$} ± {es:.decimals$}")
+    } else {
+        format!("({xs:.decimals$} ± {es:.decimals$}){suffix}")
+    }
+}
+
+fn md_escape(s: &str) -> String {
+    s.replace('|', "\\|").replace('\n', " ")
+}
+
+fn csv_field(s: &str) -> String {
+    if s.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", s.replace('"', "\"\""))
+    } else {
+        s.to_string()
+    }
+}
+
+impl Table {
+    /// A table with no rows yet.
+    pub fn new(name: &str, title: &str, columns: Vec<Column>) -> Table {
+        Table {
+            name: name.into(),
+            title: title.into(),
+            columns,
+            rows: Vec::new(),
+        }
+    }
+
+    /// The Markdown rendering (a header row with units, then the rows).
+    pub fn to_markdown(&self) -> String {
+        let mut out = String::new();
+        let head: Vec<String> = self
+            .columns
+            .iter()
+            .map(|c| {
+                if c.unit.is_empty() {
+                    md_escape(&c.name)
+                } else {
+                    md_escape(&format!("{} ({})", c.name, c.unit))
+                }
+            })
+            .collect();
+        let _ = writeln!(out, "| {} |", head.join(" | "));
+        let _ = writeln!(out, "|{}", " --- |".repeat(self.columns.len()));
+        for row in &self.rows {
+            let cells: Vec<String> = row
+                .iter()
+                .map(|c| match c {
+                    Cell::Num(x) => fmt_num(*x),
+                    Cell::Int(i) => i.to_string(),
+                    Cell::Text(t) => md_escape(t),
+                    Cell::Est(x, e) => fmt_est(*x, *e),
+                    Cell::Missing => "—".into(),
+                })
+                .collect();
+            let _ = writeln!(out, "| {} |", cells.join(" | "));
+        }
+        out
+    }
+
+    /// The CSV rendering: full precision, `NAME_err` columns for errors, empty fields
+    /// for missing values.
+    pub fn to_csv(&self) -> String {
+        let mut head = Vec::new();
+        for c in &self.columns {
+            let name = if c.unit.is_empty() {
+                c.name.clone()
+            } else {
+                format!("{} ({})", c.name, c.unit)
+            };
+            if c.err {
+                let err = if c.unit.is_empty() {
+                    format!("{}_err", c.name)
+                } else {
+                    format!("{}_err ({})", c.name, c.unit)
+                };
+                head.push(csv_field(&name));
+                head.push(csv_field(&err));
+            } else {
+                head.push(csv_field(&name));
+            }
+        }
+        let mut out = head.join(",");
+        out.push('\n');
+        for row in &self.rows {
+            let mut fields = Vec::new();
+            for (c, col) in row.iter().zip(&self.columns) {
+                let (v, e) = match c {
+                    Cell::Num(x) => (x.to_string(), None),
+                    Cell::Int(i) => (i.to_string(), None),
+                    Cell::Text(t) => (csv_field(t), None),
+                    Cell::Est(x, e) => (x.to_string(), Some(e.map(|e| e.to_string()))),
+                    Cell::Missing => (String::new(), None),
+                };
+                fields.push(v);
+                if col.err {
+                    fields.push(e.flatten().unwrap_or_default());
+                }
+            }
+            out.push_str(&fields.join(","));
+            out.push('\n');
+        }
+        out
+    }
+}
+
+/// Seed averages per grid point (all of `points`).
+pub fn points_table(name: &str, title: &str, points: &[&PointStats]) -> Table {
+    let mut t = Table::new(
+        name,
+        title,
+        vec![
+            Column::new("R", "cm"),
+            Column::new("theta", "deg"),
+            Column::new("v0", "cm/s"),
+            Column::new("v_n", "cm/s"),
+            Column::new("runs", ""),
+            Column::new("E0/m_tot", "erg/g"),
+            Column::est("m_max/m_tot", ""),
+            Column::est("m_2nd/m_tot", ""),
+            Column::est("(M2/M1)/m_tot", ""),
+            Column::est("N_f", ""),
+            Column::est("d", ""),
+            Column::est("E_k,final/E0", ""),
+            Column::est("F_plate,max", "dyn"),
+        ],
+    );
+    for p in points {
+        t.rows.push(vec![
+            Cell::Num(p.radius),
+            Cell::Num(p.theta),
+            Cell::Num(p.v0),
+            Cell::Num(p.vn),
+            Cell::Int(p.runs as i64),
+            Cell::Num(p.specific_energy),
+            Cell::stat(&p.m_max),
+            Cell::stat(&p.m_2nd),
+            Cell::stat(&p.m_avg),
+            Cell::stat(&p.n_fragments),
+            Cell::stat(&p.damage),
+            Cell::stat(&p.e_kinetic),
+            Cell::stat(&p.plate_force),
+        ]);
+    }
+    t
+}
+
+/// Grid points with fewer finished runs than jobs.
+pub fn missing_table(data: &CampaignData) -> Table {
+    let mut t = Table::new(
+        "missing",
+        "Grid points without all their runs",
+        vec![
+            Column::new("R", "cm"),
+            Column::new("theta", "deg"),
+            Column::new("v0", "cm/s"),
+            Column::new("jobs", ""),
+            Column::new("done", ""),
+            Column::new("pending", ""),
+            Column::new("running", ""),
+            Column::new("failed", ""),
+        ],
+    );
+    for g in data.incomplete() {
+        let GridStatus {
+            radius,
+            theta,
+            v0,
+            jobs,
+            done,
+            pending,
+            running,
+            failed,
+        } = g;
+        t.rows.push(vec![
+            Cell::Num(*radius),
+            Cell::Num(*theta),
+            Cell::Num(*v0),
+            Cell::Int(*jobs as i64),
+            Cell::Int(*done as i64),
+            Cell::Int(*pending as i64),
+            Cell::Int(*running as i64),
+            Cell::Int(*failed as i64),
+        ]);
+    }
+    t
+}
+
+fn reason(e: &str) -> Cell {
+    Cell::Text(format!("missing: {e}"))
+}
+
+/// Critical points by each criterion.
+pub fn critical_table(fits: &Fits) -> Table {
+    let mut t = Table::new(
+        "critical_points",
+        "Critical points (bootstrap errors over seeds)",
+        vec![
+            Column::new("R", "cm"),
+            Column::new("theta", "deg"),
+            Column::new("method", ""),
+            Column::est("v0_c", "cm/s"),
+            Column::est("v_n,c", "cm/s"),
+            Column::est("E0/m_tot at v_c", "erg/g"),
+            Column::new("runs", ""),
+            Column::new("note", ""),
+        ],
+    );
+    for g in &fits.groups {
+        for (m, c) in &g.critical {
+            let head = [Cell::Num(g.radius), Cell::Num(g.theta), Cell::Text(m.name().into())];
+            let rest = match c {
+                Ok(c) => vec![
+                    Cell::Est(c.v0_c, Some(c.v0_c_err)),
+                    Cell::Est(c.vn_c, Some(c.vn_c_err)),
+                    Cell::Est(c.specific_energy_c, Some(c.specific_energy_c_err)),
+                    Cell::Int(c.runs as i64),
+                    Cell::Text(String::new()),
+                ],
+                Err(e) => vec![
+                    Cell::Missing,
+                    Cell::Missing,
+                    Cell::Missing,
+                    Cell::Int(g.runs.len() as i64),
+                    reason(e),
+                ],
+            };
+            t.rows.push(head.into_iter().chain(rest).collect());
+        }
+    }
+    t
+}
+
+/// The log/linear fits of one observable (`what`: e.g. `N_f`).
+pub fn log_fit_table(
+    name: &str,
+    what: &str,
+    fits: &Fits,
+    pick: impl Fn(&super::fits::GroupFits) -> &Estimate<LogLinearFit>,
+) -> Table {
+    let mut t = Table::new(
+        name,
+        &format!(
+            "{what} = a ln(v_n/v_c) + {what}_c above v_c, {what} = s v_n + {what}_0 below"
+        ),
+        vec![
+            Column::new("R", "cm"),
+            Column::new("theta", "deg"),
+            Column::new("side", ""),
+            Column::est("slope", "per e-fold above, s/cm below"),
+            Column::est("intercept", ""),
+            Column::new("R^2", ""),
+            Column::new("runs", ""),
+            Column::new("note", ""),
+        ],
+    );
+    for g in &fits.groups {
+        let sides: [(&str, Estimate<&SideFit>); 2] = match pick(g) {
+            Ok(f) => [
+                ("above", f.above.as_ref().map_err(|e| e.to_string())),
+                ("below", f.below.as_ref().map_err(|e| e.to_string())),
+            ],
+            Err(e) => [("above", Err(e.clone())), ("below", Err(e.clone()))],
+        };
+        for (side, f) in sides {
+            let head = [Cell::Num(g.radius), Cell::Num(g.theta), Cell::Text(side.into())];
+            let rest = match f {
+                Ok(f) => vec![
+                    Cell::Est(f.slope, Some(f.slope_err)),
+                    Cell::Est(f.intercept, Some(f.intercept_err)),
+                    Cell::Num(f.r2),
+                    Cell::Int(f.n as i64),
+                    Cell::Text(String::new()),
+                ],
+                Err(e) => vec![
+                    Cell::Missing,
+                    Cell::Missing,
+                    Cell::Missing,
+                    Cell::Missing,
+                    reason(&e),
+                ],
+            };
+            t.rows.push(head.into_iter().chain(rest).collect());
+        }
+    }
+    t
+}
+
+/// tau by both estimators at each fitted velocity.
+pub fn tau_table(fits: &Fits) -> Table {
+    let mut t = Table::new(
+        "tau",
+        "Fragment-mass exponent tau (fragments pooled over seeds, largest of each run left out)",
+        vec![
+            Column::new("R", "cm"),
+            Column::new("theta", "deg"),
+            Column::new("v0", "cm/s"),
+            Column::new("at v_c", ""),
+            Column::new("method", ""),
+            Column::est("tau", ""),
+            Column::new("m_min", "g"),
+            Column::new("m_hi", "g"),
+            Column::new("n", ""),
+            Column::new("p (GoF)", ""),
+            Column::new("note", ""),
+        ],
+    );
+    for g in &fits.groups {
+        for a in &g.tau {
+            let head = || {
+                [
+                    Cell::Num(g.radius),
+                    Cell::Num(g.theta),
+                    Cell::Num(a.v0),
+                    Cell::Text(if a.at_critical { "yes" } else { "" }.into()),
+                ]
+            };
+            let ls = match &a.ls {
+                Ok(f) => vec![
+                    Cell::Text("ls".into()),
+                    Cell::Est(f.tau, Some(f.tau_err)),
+                    Cell::Num(f.m_lo),
+                    Cell::Num(f.m_hi),
+                    Cell::Int(f.n_in_range as i64),
+                    Cell::Missing,
+                    Cell::Text(format!("{} bins, R^2 = {}", f.bins_used, fmt_num(f.r2))),
+                ],
+                Err(e) => missing_tau("ls", e),
+            };
+            let mle = match &a.mle {
+                Ok(f) => vec![
+                    Cell::Text("mle".into()),
+                    Cell::Est(f.tau, Some(f.tau_err)),
+                    Cell::Num(f.m_min),
+                    Cell::Missing,
+                    Cell::Int(f.n_tail as i64),
+                    Cell::opt(f.p_value),
+                    Cell::Text(format!("KS distance {}", fmt_num(f.ks_distance))),
+                ],
+                Err(e) => missing_tau("mle", e),
+            };
+            t.rows.push(head().into_iter().chain(ls).collect());
+            t.rows.push(head().into_iter().chain(mle).collect());
+        }
+    }
+    t
+}
+
+fn missing_tau(method: &str, e: &str) -> Vec<Cell> {
+    vec![
+        Cell::Text(method.into()),
+        Cell::Missing,
+        Cell::Missing,
+        Cell::Missing,
+        Cell::Missing,
+        Cell::Missing,
+        reason(e),
+    ]
+}
+
+/// The velocity-distribution scaling exponents.
+pub fn scaling_table(fits: &Fits) -> Table {
+    let s = &fits.scaling;
+    let mut t = Table::new(
+        "velocity_scaling",
+        "Velocity-distribution scaling (bootstrap errors over seeds)",
+        vec![
+            Column::new("distribution", ""),
+            Column::new("control", ""),
+            Column::new("at", ""),
+            Column::est("exponent", ""),
+            Column::est("shift", ""),
+            Column::new("groups", ""),
+            Column::new("fragments", ""),
+            Column::new("note", ""),
+        ],
+    );
+    let fixed = |r: Option<f64>| {
+        format!(
+            "R = {} cm, theta = {} deg",
+            r.map_or("—".into(), fmt_num),
+            s.theta.map_or("—".into(), fmt_num)
+        )
+    };
+    let rows = [
+        ("n(v_x): alpha", "v0", fixed(s.radius), &s.vx),
+        ("n(v_y): beta, lambda1", "v0", fixed(s.radius), &s.vy),
+        (
+            "n(v_y): gamma, lambda2",
+            "R",
+            format!(
+                "v0 = {} cm/s, theta = {} deg",
+                s.v0.map_or("—".into(), fmt_num),
+                s.theta.map_or("—".into(), fmt_num)
+            ),
+            &s.vy_radius,
+        ),
+    ];
+    for (dist, control, at, fit) in rows {
+        let head = [
+            Cell::Text(dist.into()),
+            Cell::Text(control.into()),
+            Cell::Text(at),
+        ];
+        let rest = match collapse_of(fit) {
+            Ok(c) => vec![
+                Cell::Est(c.exponent, Some(c.exponent_err)),
+                match (c.shift, c.shift_err) {
+                    (Some(x), e) => Cell::Est(x, e),
+                    _ => Cell::Missing,
+                },
+                Cell::Int(c.groups as i64),
+                Cell::Int(c.samples as i64),
+                Cell::Text(format!("A^2 = {}", fmt_num(c.measure))),
+            ],
+            Err(e) => vec![
+                Cell::Missing,
+                Cell::Missing,
+                Cell::Missing,
+                Cell::Missing,
+                reason(&e),
+            ],
+        };
+        t.rows.push(head.into_iter().chain(rest).collect());
+    }
+    t
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn numbers_are_rounded_for_reading() {
+        assert_eq!(fmt_num(0.0), "0");
+        assert_eq!(fmt_num(0.123456), "0.1235");
+        assert_eq!(fmt_num(250.0), "250.0");
+        assert_eq!(fmt_num(12345.0), "12345");
+        assert_eq!(fmt_num(1.5e8), "1.500e8");
+        assert_eq!(fmt_num(2.5e-5), "2.500e-5");
+    }
+
+    #[test]
+    fn estimates_round_to_the_error() {
+        assert_eq!(fmt_est(257.34, Some(12.3)), "257 ± 12");
+        assert_eq!(fmt_est(1.8351, Some(0.0412)), "1.835 ± 0.041");
+        assert_eq!(fmt_est(0.5123, None), "0.5123");
+        assert_eq!(fmt_est(3.0, Some(0.0)), "3.000 ± 0");
+        assert_eq!(fmt_est(1.234e8, Some(5.6e6)), "(1.234 ± 0.056)e8");
+    }
+
+    fn sample() -> Table {
+        let mut t = Table::new(
+            "t",
+            "Sample",
+            vec![
+                Column::new("v0", "cm/s"),
+                Column::est("N_f", ""),
+                Column::new("note", ""),
+            ],
+        );
+        t.rows.push(vec![
+            Cell::Num(250.0),
+            Cell::Est(12.5, Some(0.25)),
+            Cell::Text("a, \"b\"".into()),
+        ]);
+        t.rows.push(vec![Cell::Num(0.1), Cell::Est(3.0, None), Cell::Missing]);
+        t.rows.push(vec![Cell::Int(7), Cell::Missing, Cell::Text("x|y".into())]);
+        t
+    }
+
+    #[test]
+    fn csv_has_error_columns_full_precision_and_quoting() {
+        let csv = sample().to_csv();
+        let lines: Vec<&str> = csv.lines().collect();
+        assert_eq!(lines[0], "v0 (cm/s),N_f,N_f_err,note");
+        assert_eq!(lines[1], "250,12.5,0.25,\"a, \"\"b\"\"\"");
+        assert_eq!(lines[2], "0.1,3,,");
+        assert_eq!(lines[3], "7,,,x|y");
+        assert_eq!(lines.len(), 4);
+    }
+
+    #[test]
+    fn markdown_has_units_errors_and_missing_marks() {
+        let md = sample().to_markdown();
+        let lines: Vec<&str> = md.lines().collect();
+        assert_eq!(lines[0], "| v0 (cm/s) | N_f | note |");
+        assert_eq!(lines[1], "| --- | --- | --- |");
+        assert_eq!(lines[2], "| 250.0 | 12.50 ± 0.25 | a, \"b\" |");
+        assert_eq!(lines[3], "| 0.1000 | 3.000 | — |");
+        assert_eq!(lines[4], "| 7 | — | x\\|y |");
+    }
+}
