@@ -653,7 +653,7 @@ mod tests {
         let conn = empty();
         insert(&conn, "c", &[run(100.0, 1, 80.0, 1.0)], &[]);
         conn.execute(
-            "INSERT INTO series VALUES ('c-0', 0, 0.0, 5.0, 7.0), ('c-0', 1, 1e-3, 6.0, 3.0)",
+            "INSERT INTO series VALUES ('c-0', 0, 0.0, 5.0, 7.0, 0), ('c-0', 1, 1e-3, 6.0, 3.0, 1)",
             [],
         )
         .unwrap();

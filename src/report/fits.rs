@@ -584,3 +584,231 @@ pub fn to_json(name: &str, data: &CampaignData, fits: &Fits) -> Value {
         "notes": notes.0,
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::powerlaw::sample_power_law;
+    use crate::analysis::stats::Resampler;
+    use crate::report::data::testdb::{empty, insert, FakeRun};
+    use crate::report::data::load;
+
+    const VC: f64 = 257.0;
+    const TAU: f64 = 1.8;
+    const ALPHA: f64 = 0.9;
+    const BETA: f64 = 0.6;
+    const LAMBDA1: f64 = 0.4;
+
+    /// R = 10 cm, normal impact, v0 = 50..=600 step 50, 5 seeds: m_2nd/m_tot a
+    /// log-normal bump peaking at VC, N_f = 20 ln(v_n/VC) + 10 above VC and linear
+    /// below, 300 power-law fragments per run (TAU, m_min 1 g) with v_x ~ v0^ALPHA and
+    /// v_y = -LAMBDA1 v0 + v0^BETA noise from v0 = 250 on. Plus R = 20 cm with two velocities
+    /// only (nothing can be located there).
+    fn synthetic() -> Vec<FakeRun> {
+        let mut rs = Resampler::new(11);
+        let mut runs = Vec::new();
+        for i in 1..=12 {
+            let v0 = 50.0 * i as f64;
+            let z = (v0 / VC).ln() / 0.35;
+            for seed in 1..=5 {
+                let above = v0 >= VC;
+                let nf = if above {
+                    20.0 * (v0 / VC).ln() + 10.0
+                } else {
+                    10.0 * v0 / VC
+                };
+                // The grid point nearest VC (250) already has the power law.
+                let k = if v0 >= 250.0 { 300 } else { 3 };
+                let mut fragments: Vec<(f64, f64, f64)> = (0..k)
+                    .map(|_| {
+                        let m = sample_power_law(&mut rs, TAU, 1.0);
+                        let vx = v0.powf(ALPHA) * rs.normal();
+                        let vy = -LAMBDA1 * v0 + v0.powf(BETA) * rs.normal();
+                        (m, vx, vy)
+                    })
+                    .collect();
+                fragments.sort_by(|a, b| b.0.total_cmp(&a.0));
+                runs.push(FakeRun {
+                    radius: 10.0,
+                    theta: 90.0,
+                    v0,
+                    seed,
+                    m_max: 100.0 / (1.0 + (v0 / VC).powi(3)),
+                    m_2nd: 100.0 * (0.25 * (-0.5 * z * z).exp() + 0.005 * rs.normal()),
+                    n_fragments: (nf + 0.5 * rs.normal()).round().max(1.0) as i64,
+                    damage: 0.01 * v0 / VC,
+                    plate_force: 1e6 * v0,
+                    fragments,
+                });
+            }
+        }
+        for v0 in [100.0, 200.0] {
+            runs.push(FakeRun {
+                radius: 20.0,
+                theta: 90.0,
+                v0,
+                seed: 1,
+                m_max: 90.0,
+                m_2nd: 5.0,
+                n_fragments: 2,
+                damage: 0.01,
+                plate_force: 1.0,
+                fragments: vec![(90.0, 0.0, 0.0), (5.0, 1.0, -1.0)],
+            });
+        }
+        runs
+    }
+
+    fn quick() -> FitOptions {
+        FitOptions {
+            critical_bootstrap: 100,
+            gof_replicates: 20,
+            collapse_bootstrap: 20,
+            radius_scaling_v0: 400.0,
+        }
+    }
+
+    #[test]
+    fn known_answers_are_recovered_and_assembled() {
+        let conn = empty();
+        insert(&conn, "syn", &synthetic(), &[]);
+        let data = load(&conn, "syn", "mem").unwrap();
+        let fits = fit_all(&data, &quick());
+        assert_eq!(fits.groups.len(), 2);
+        let g = &fits.groups[0];
+        assert_eq!((g.radius, g.theta), (10.0, 90.0));
+
+        // The peak of m_2nd, located between the grid points 250 and 300.
+        let c = g.primary.as_ref().unwrap();
+        assert_eq!(c.method, CriticalMethod::SecondLargestPeak);
+        println!("v0_c = {:.1} +- {:.1}", c.v0_c, c.v0_c_err);
+        assert!((c.v0_c - VC).abs() < 3.0 * c.v0_c_err + 5.0, "{c:?}");
+        assert!(c.v0_c_err > 0.0);
+
+        // N_f = 20 ln(v_n/v_c) + 10 above.
+        let nf = g.nf.as_ref().unwrap().above.as_ref().unwrap();
+        println!("a = {:.2} +- {:.2}, N_c = {:.2}", nf.slope, nf.slope_err, nf.intercept);
+        assert!((nf.slope - 20.0).abs() < 3.0 * nf.slope_err + 1.0, "{nf:?}");
+
+        // tau at the velocity nearest v_c (250) and above.
+        let at = g.tau.iter().find(|t| t.at_critical).unwrap();
+        assert_eq!(at.v0, 250.0);
+        assert!(g.tau.iter().filter(|t| !t.at_critical).all(|t| t.v0 > c.v0_c));
+        let mle = at.mle.as_ref().unwrap();
+        println!("tau mle = {:.3} +- {:.3}", mle.tau, mle.tau_err);
+        assert!((mle.tau - TAU).abs() < 2.0 * mle.tau_err + 0.03, "{mle:?}");
+        assert!(mle.p_value.is_some());
+        let ls = at.ls.as_ref().unwrap();
+        println!("tau ls = {:.3} +- {:.3}", ls.tau, ls.tau_err);
+        assert!((ls.tau - TAU).abs() < 0.2, "{ls:?}");
+
+        // The velocity collapse over v0 at R = 10 cm.
+        let s = &fits.scaling;
+        assert_eq!(s.radius, Some(10.0));
+        let vx = collapse_of(&s.vx).unwrap();
+        let vy = collapse_of(&s.vy).unwrap();
+        println!(
+            "alpha = {:.3} +- {:.3}, beta = {:.3} +- {:.3}, lambda1 = {:?}",
+            vx.exponent, vx.exponent_err, vy.exponent, vy.exponent_err, vy.shift
+        );
+        assert!((vx.exponent - ALPHA).abs() < 3.0 * vx.exponent_err + 0.05, "{vx:?}");
+        assert!((vy.exponent - BETA).abs() < 3.0 * vy.exponent_err + 0.05, "{vy:?}");
+        assert!((vy.shift.unwrap() - LAMBDA1).abs() < 0.05, "{vy:?}");
+        // One common v0 per radius pair exists (100, 200), but R = 20 cm has one seed:
+        // the R collapse runs on it anyway; it needs only two groups.
+        assert!(s.v0.is_some());
+
+        // fits.json: the documented keys, and nulls with notes for R = 20 cm.
+        let json = to_json("syn", &data, &fits);
+        let crit = json["critical_points"].as_array().unwrap();
+        assert_eq!(crit.len(), 6);
+        for c in crit {
+            for k in [
+                "radius",
+                "theta",
+                "method",
+                "v0_c",
+                "v0_c_err",
+                "vn_c",
+                "vn_c_err",
+                "specific_energy_c",
+            ] {
+                assert!(c.get(k).is_some(), "{k} in {c}");
+            }
+        }
+        let peak = crit
+            .iter()
+            .find(|c| c["radius"] == 10.0 && c["method"] == "m2nd_peak")
+            .unwrap();
+        assert_eq!(peak["v0_c"].as_f64(), Some(c.v0_c));
+        assert_eq!(peak["specific_energy_c"].as_f64(), Some(0.5 * c.v0_c * c.v0_c));
+        let r20: Vec<&Value> = crit.iter().filter(|c| c["radius"] == 20.0).collect();
+        assert!(r20.iter().all(|c| c["v0_c"].is_null()));
+        let notes = json["notes"].as_array().unwrap();
+        let about_r20 = |prefix: &str| {
+            notes.iter().any(|n| {
+                n["radius"] == 20.0 && n["what"].as_str().unwrap().starts_with(prefix)
+            })
+        };
+        assert!(about_r20("critical point (m2nd_peak)"));
+        assert!(about_r20("N_f fit (above v_c)"));
+        assert!(about_r20("damage fit (below v_c)"));
+        let nf_json = json["nf_fit"].as_array().unwrap();
+        assert_eq!(nf_json.len(), 4);
+        let above = nf_json
+            .iter()
+            .find(|f| f["radius"] == 10.0 && f["side"] == "above")
+            .unwrap();
+        assert_eq!(above["slope"].as_f64(), Some(nf.slope));
+        for k in ["slope_err", "intercept", "intercept_err", "r2"] {
+            assert!(above[k].is_f64(), "{k}");
+        }
+        let tau = json["tau"].as_array().unwrap();
+        assert_eq!(tau.len(), 2 * g.tau.len());
+        let mle_json = tau
+            .iter()
+            .find(|t| t["method"] == "mle" && t["v0"] == 250.0)
+            .unwrap();
+        assert_eq!(mle_json["tau"].as_f64(), Some(mle.tau));
+        assert_eq!(mle_json["n"].as_u64(), Some(mle.n_tail as u64));
+        let vs = &json["velocity_scaling"];
+        assert_eq!(vs["alpha"].as_f64(), Some(vx.exponent));
+        assert_eq!(vs["lambda1_err"].as_f64(), vy.shift_err);
+        for k in ["gamma", "gamma_err", "lambda2", "lambda2_err"] {
+            assert!(vs.get(k).is_some(), "{k}");
+        }
+    }
+
+    #[test]
+    fn a_sweep_without_a_peak_gives_reasons_not_numbers() {
+        let conn = empty();
+        let runs: Vec<FakeRun> = synthetic()
+            .into_iter()
+            .filter(|r| r.radius == 10.0 && r.v0 <= 200.0)
+            .map(|mut r| {
+                // M2/M1 rising with v0 (no peak inside the sweep either).
+                r.fragments = vec![(r.m_max, 0.0, 0.0), (r.v0 / 50.0, 0.0, 0.0)];
+                r
+            })
+            .collect();
+        insert(&conn, "low", &runs, &[]);
+        let data = load(&conn, "low", "mem").unwrap();
+        let fits = fit_all(&data, &quick());
+        let g = &fits.groups[0];
+        assert!(g.primary.is_err());
+        assert!(g.tau.is_empty());
+        let json = to_json("low", &data, &fits);
+        for key in ["critical_points", "nf_fit", "damage_fit"] {
+            for e in json[key].as_array().unwrap() {
+                let field = if key == "critical_points" { "v0_c" } else { "slope" };
+                assert!(e[field].is_null(), "{key}: {e}");
+            }
+        }
+        assert!(json["velocity_scaling"]["alpha"].is_null());
+        let notes = json["notes"].as_array().unwrap();
+        assert!(notes.iter().any(|n| n["what"] == "tau"));
+        assert!(notes
+            .iter()
+            .any(|n| n["what"].as_str().unwrap().starts_with("velocity scaling alpha")));
+    }
+}
