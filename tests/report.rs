@@ -92,7 +92,12 @@ fn check_svg(path: &Path) {
             continue;
         }
         if let Some(name) = tag.strip_prefix('/') {
-            assert_eq!(stack.pop().as_deref(), Some(name.trim()), "{}", path.display());
+            assert_eq!(
+                stack.pop().as_deref(),
+                Some(name.trim()),
+                "{}",
+                path.display()
+            );
         } else {
             stack.push(tag.split_whitespace().next().unwrap_or("").to_string());
         }
@@ -125,7 +130,10 @@ fn report_of_a_tiny_campaign_has_every_file_and_key() {
     let tmp = tempfile::tempdir().unwrap();
     let dir = tmp.path();
     std::fs::write(dir.join("tiny.toml"), spec("tiny")).unwrap();
-    ok(dir, &["run", "tiny.toml", "--db", "t.sqlite", "--jobs", "2"]);
+    ok(
+        dir,
+        &["run", "tiny.toml", "--db", "t.sqlite", "--jobs", "2"],
+    );
 
     let started = Instant::now();
     let stdout = ok(dir, &["report", "tiny", "--db", "t.sqlite", "--out", "rep"]);
@@ -165,7 +173,10 @@ fn report_of_a_tiny_campaign_has_every_file_and_key() {
             let vn = c["vn_c"].as_f64().unwrap();
             let th = c["theta"].as_f64().unwrap().to_radians();
             assert!((vn - v * th.sin()).abs() < 1e-6 * v, "{c}");
-            assert!((200.0..=1500.0).contains(&v), "located inside the sweep: {c}");
+            assert!(
+                (200.0..=1500.0).contains(&v),
+                "located inside the sweep: {c}"
+            );
         }
     }
     for key in ["nf_fit", "damage_fit"] {
@@ -187,7 +198,11 @@ fn report_of_a_tiny_campaign_has_every_file_and_key() {
                 key,
             );
             assert!(matches!(f["side"].as_str(), Some("above" | "below")), "{f}");
-            let prefix = if key == "nf_fit" { "N_f fit" } else { "damage fit" };
+            let prefix = if key == "nf_fit" {
+                "N_f fit"
+            } else {
+                "damage fit"
+            };
             explained(f, "slope", &notes, prefix);
         }
     }
@@ -216,7 +231,10 @@ fn report_of_a_tiny_campaign_has_every_file_and_key() {
     // CSV tables.
     let (header, rows) = parse_csv(&out.join("points.csv"));
     assert_eq!(rows.len(), 2 * 2 * 7, "one row per grid point");
-    assert!(header.contains(&"m_max/m_tot_err".to_string()), "{header:?}");
+    assert!(
+        header.contains(&"m_max/m_tot_err".to_string()),
+        "{header:?}"
+    );
     for r in &rows {
         let i = header.iter().position(|h| h == "runs").unwrap();
         assert_eq!(r[i], "3");
@@ -261,7 +279,10 @@ fn report_of_a_tiny_campaign_has_every_file_and_key() {
         "force_vs_t_R3_theta90.svg",
         "energy_vs_t_R4_theta60.svg",
     ] {
-        assert!(figures.contains(&stem), "{stem} not in report.md: {figures:?}");
+        assert!(
+            figures.contains(&stem),
+            "{stem} not in report.md: {figures:?}"
+        );
     }
     assert!(
         figures.iter().filter(|f| f.starts_with("crack_")).count() >= 4,
@@ -296,12 +317,18 @@ fn partly_run_campaign_reports_what_is_missing() {
         serde_json::from_str(&std::fs::read_to_string(out.join("fits.json")).unwrap()).unwrap();
     let runs = fits["runs"].as_u64().unwrap();
     assert!(runs < 6, "a shard runs part of the jobs: {runs}");
-    assert!(!missing.is_empty(), "missing.csv lists the incomplete points");
+    assert!(
+        !missing.is_empty(),
+        "missing.csv lists the incomplete points"
+    );
     assert!(
         md.contains(&format!("{runs} finished runs of 6 jobs")),
         "{md}"
     );
-    assert!(md.contains("grid points lack some or all of their runs"), "{md}");
+    assert!(
+        md.contains("grid points lack some or all of their runs"),
+        "{md}"
+    );
     // Three velocities cannot bracket a peak with a 5-point window and 2 seeds: the
     // notes say so rather than inventing a number.
     assert!(!fits["notes"].as_array().unwrap().is_empty());

@@ -36,7 +36,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         &FitOptions::default(),
     )?;
     println!(
-        "wrote {}: {} runs, {} tables, {} figures ({} not drawable), {} estimates missing, {} grid points incomplete, in {:.1} s",
+        "wrote {}: {} runs, {} tables, {} figures ({} not drawable), {} estimates missing, {} grid points incomplete, in {:.2} s",
         s.dir.join("report.md").display(),
         s.runs,
         s.tables,

@@ -50,6 +50,7 @@ pub fn write_report(
         path: dir.display().to_string(),
         source,
     })?;
+    clear_previous(dir, name)?;
     let pretty = serde_json::to_string_pretty(&json).unwrap_or_else(|_| json.to_string());
     write_file(&dir.join("fits.json"), &(pretty + "\n"))?;
 
@@ -108,4 +109,31 @@ pub fn write_report(
         notes: json["notes"].as_array().map_or(0, Vec::len),
         tables: tables.len(),
     })
+}
+
+/// Removes the SVG and CSV files of an earlier report of the same campaign in `dir`
+/// (recognised by its `fits.json`), so that no stale figure outlives a rerun. Other
+/// folders are left alone.
+fn clear_previous(dir: &Path, name: &str) -> Result<()> {
+    let io = |path: &Path| {
+        let path = path.display().to_string();
+        move |source| ReportError::Io { path, source }
+    };
+    let Ok(text) = std::fs::read_to_string(dir.join("fits.json")) else {
+        return Ok(());
+    };
+    let ours = serde_json::from_str::<serde_json::Value>(&text)
+        .ok()
+        .is_some_and(|v| v["campaign"].as_str() == Some(name));
+    if !ours {
+        return Ok(());
+    }
+    for entry in std::fs::read_dir(dir).map_err(io(dir))? {
+        let path = entry.map_err(io(dir))?.path();
+        let ext = path.extension().and_then(|e| e.to_str());
+        if path.is_file() && matches!(ext, Some("svg" | "csv")) {
+            std::fs::remove_file(&path).map_err(io(&path))?;
+        }
+    }
+    Ok(())
 }

@@ -348,7 +348,9 @@ fn load_points(conn: &Connection, name: &str) -> Result<Vec<PointStats>> {
         .enumerate()
         .map(|(k, e)| format!("{e} AS o{k}"))
         .collect();
-    let means: Vec<String> = (0..OBS.len()).map(|k| format!("AVG(o{k}) AS o{k}")).collect();
+    let means: Vec<String> = (0..OBS.len())
+        .map(|k| format!("AVG(o{k}) AS o{k}"))
+        .collect();
     let outer: Vec<String> = (0..OBS.len())
         .map(|k| format!("m.o{k}, SUM((p.o{k} - m.o{k}) * (p.o{k} - m.o{k}))"))
         .collect();
@@ -643,9 +645,15 @@ mod tests {
         let conn = empty();
         insert(&conn, "empty", &[], &[run(100.0, 1, 1.0, 1.0)]);
         let e = load(&conn, "nope", "mem").unwrap_err().to_string();
-        assert!(e.contains("no campaign named `nope`") && e.contains("empty"), "{e}");
+        assert!(
+            e.contains("no campaign named `nope`") && e.contains("empty"),
+            "{e}"
+        );
         let e = load(&conn, "empty", "mem").unwrap_err().to_string();
-        assert!(e.contains("no finished runs") && e.contains("1 pending"), "{e}");
+        assert!(
+            e.contains("no finished runs") && e.contains("1 pending"),
+            "{e}"
+        );
     }
 
     #[test]
@@ -669,6 +677,8 @@ mod tests {
         assert_eq!(j.series.e_kinetic, vec![7.0, 3.0]);
         assert_eq!(j.breaks.len(), 1);
         assert_eq!((j.breaks[0].beam, j.breaks[0].step), (4, 20));
-        assert!(load_details(&conn, &["other".to_string()]).unwrap().is_empty());
+        assert!(load_details(&conn, &["other".to_string()])
+            .unwrap()
+            .is_empty());
     }
 }

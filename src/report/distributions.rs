@@ -12,11 +12,11 @@
 //! u = (v + lambda p) p^-a, which is p^a n(v).
 
 use super::data::CampaignData;
-use super::figures::{fmt_short, tag, theta_label, FigureSet, Section};
 use super::error::Result;
+use super::figures::{fmt_short, tag, theta_label, FigureSet, Section};
 use super::fits::{by_velocity, collapse_of, CollapseFit, Estimate, Fits};
 use super::plots::{AxisScale, Plot, PlotPoint, Series, SeriesStyle};
-use super::tables::fmt_num;
+use super::tables::{fmt_est, fmt_num};
 use crate::analysis::collapse::rescale;
 use crate::analysis::powerlaw::{log_histogram, pool_without_largest};
 
@@ -70,7 +70,8 @@ pub fn mass_figures(set: &mut FigureSet, data: &CampaignData, fits: &Fits) -> Re
         let lo = 0.5 * g.unit_mass;
         let mut runs = 0;
         for (v0, at) in &shown {
-            let per_run: Vec<Vec<f64>> = at.iter().map(|&i| data.fragments[i].mass.clone()).collect();
+            let per_run: Vec<Vec<f64>> =
+                at.iter().map(|&i| data.fragments[i].mass.clone()).collect();
             let masses = pool_without_largest(&per_run);
             runs += at.len();
             plot = plot.series(Series::new(
@@ -132,13 +133,22 @@ fn quantile(v: &[f64], q: f64) -> f64 {
 
 /// Densities of each sample over common equal bins (see the module docs).
 fn densities(samples: &[Vec<f64>]) -> Vec<Vec<PlotPoint>> {
-    let mut all: Vec<f64> = samples.iter().flatten().copied().filter(|x| x.is_finite()).collect();
+    let mut all: Vec<f64> = samples
+        .iter()
+        .flatten()
+        .copied()
+        .filter(|x| x.is_finite())
+        .collect();
     if all.is_empty() {
         return vec![Vec::new(); samples.len()];
     }
     all.sort_by(f64::total_cmp);
     let (lo, hi) = (quantile(&all, 0.005), quantile(&all, 0.995));
-    let (lo, hi) = if hi > lo { (lo, hi) } else { (lo - 0.5, lo + 0.5) };
+    let (lo, hi) = if hi > lo {
+        (lo, hi)
+    } else {
+        (lo - 0.5, lo + 0.5)
+    };
     let bins = 30;
     let w = (hi - lo) / bins as f64;
     samples
@@ -192,7 +202,11 @@ fn velocity_pair(
     let runs: usize = cf.members.iter().map(Vec::len).sum();
     let samples: Vec<Vec<f64>> = cf.members.iter().map(|at| component(data, at, y)).collect();
     let label = |p: f64| format!("{} = {} {}", control.0, fmt_short(p), control.1);
-    let mut raw = Plot::new(raw_title, format!("{comp} (cm/s)"), format!("n({comp}) (s/cm)"));
+    let mut raw = Plot::new(
+        raw_title,
+        format!("{comp} (cm/s)"),
+        format!("n({comp}) (s/cm)"),
+    );
     for (p, d) in cf.controls.iter().zip(densities(&samples)) {
         raw = raw.series(Series::new(label(*p), d, SeriesStyle::LineAndMarkers));
     }
@@ -211,7 +225,11 @@ fn velocity_pair(
                 .controls
                 .iter()
                 .zip(&samples)
-                .map(|(p, s)| s.iter().map(|&v| rescale(v, *p, c.exponent, shift)).collect())
+                .map(|(p, s)| {
+                    s.iter()
+                        .map(|&v| rescale(v, *p, c.exponent, shift))
+                        .collect()
+                })
                 .collect();
             let (a, l) = symbols;
             let x_label = if y {
@@ -224,19 +242,24 @@ fn velocity_pair(
                 plot = plot.series(Series::new(label(*p), d, SeriesStyle::LineAndMarkers));
             }
             let mut caption = format!(
-                "Rescaled with {a} = {} ± {}",
-                fmt_num(c.exponent),
-                fmt_num(c.exponent_err)
+                "Rescaled with {a} = {}",
+                fmt_est(c.exponent, Some(c.exponent_err))
             );
             if let (Some(s), Some(e)) = (c.shift, c.shift_err) {
-                caption.push_str(&format!(", {l} = {} ± {}", fmt_num(s), fmt_num(e)));
+                caption.push_str(&format!(", {l} = {}", fmt_est(s, Some(e))));
             }
             caption.push_str(&format!(
                 " (collapse measure A^2 = {} over {} groups).",
                 fmt_num(c.measure),
                 c.groups
             ));
-            set.plot(Section::Velocities, format!("{stem}_collapsed.svg"), plot, caption, runs)?;
+            set.plot(
+                Section::Velocities,
+                format!("{stem}_collapsed.svg"),
+                plot,
+                caption,
+                runs,
+            )?;
         }
         Err(e) => set.miss(Section::Velocities, title, e),
     }
@@ -254,8 +277,26 @@ pub fn velocity_figures(set: &mut FigureSet, data: &CampaignData, fits: &Fits) -
         (Some(r), Some(t)) => format!("{c}_R{}_theta{}", tag(r), tag(t)),
         _ => c.to_string(),
     };
-    velocity_pair(set, data, &s.vx, false, ("v0", "cm/s"), &at, &stem("vx_by_v0"), ("α", ""))?;
-    velocity_pair(set, data, &s.vy, true, ("v0", "cm/s"), &at, &stem("vy_by_v0"), ("β", "λ1"))?;
+    velocity_pair(
+        set,
+        data,
+        &s.vx,
+        false,
+        ("v0", "cm/s"),
+        &at,
+        &stem("vx_by_v0"),
+        ("α", ""),
+    )?;
+    velocity_pair(
+        set,
+        data,
+        &s.vy,
+        true,
+        ("v0", "cm/s"),
+        &at,
+        &stem("vy_by_v0"),
+        ("β", "λ1"),
+    )?;
     let at_v0 = match (s.v0, s.theta) {
         (Some(v), Some(t)) => format!("v0 = {} cm/s, {}", fmt_short(v), theta_label(t)),
         _ => "no common velocity of two radii".to_string(),
@@ -264,13 +305,34 @@ pub fn velocity_figures(set: &mut FigureSet, data: &CampaignData, fits: &Fits) -
         Some(v) => format!("vy_by_R_v0{}", tag(v)),
         None => "vy_by_R".to_string(),
     };
-    velocity_pair(set, data, &s.vy_radius, true, ("R", "cm"), &at_v0, &stem_r, ("γ", "λ2"))?;
+    velocity_pair(
+        set,
+        data,
+        &s.vy_radius,
+        true,
+        ("R", "cm"),
+        &at_v0,
+        &stem_r,
+        ("γ", "λ2"),
+    )?;
     // The raw n(v_x) over R as well (paper Fig. "veldistr"a).
     if let Ok(cf) = &s.vy_radius {
-        let samples: Vec<Vec<f64>> = cf.members.iter().map(|m| component(data, m, false)).collect();
-        let mut raw = Plot::new(format!("n(v_x) per R, {at_v0}"), "v_x (cm/s)", "n(v_x) (s/cm)");
+        let samples: Vec<Vec<f64>> = cf
+            .members
+            .iter()
+            .map(|m| component(data, m, false))
+            .collect();
+        let mut raw = Plot::new(
+            format!("n(v_x) per R, {at_v0}"),
+            "v_x (cm/s)",
+            "n(v_x) (s/cm)",
+        );
         for (p, d) in cf.controls.iter().zip(densities(&samples)) {
-            raw = raw.series(Series::new(format!("R = {} cm", fmt_short(*p)), d, SeriesStyle::LineAndMarkers));
+            raw = raw.series(Series::new(
+                format!("R = {} cm", fmt_short(*p)),
+                d,
+                SeriesStyle::LineAndMarkers,
+            ));
         }
         let runs = cf.members.iter().map(Vec::len).sum();
         set.plot(

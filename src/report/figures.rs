@@ -301,7 +301,7 @@ pub fn observable_figures(set: &mut FigureSet, data: &CampaignData, fits: &Fits)
                 y_label,
             )
             .scales(x_scale, AxisScale::Linear);
-            for g in &groups {
+            for (j, g) in groups.iter().enumerate() {
                 let pts = points_of(data, radius, g.theta);
                 let y = |p: &PointStats| {
                     if stem == "damage_vs_vn" {
@@ -311,19 +311,21 @@ pub fn observable_figures(set: &mut FigureSet, data: &CampaignData, fits: &Fits)
                     }
                 };
                 let th = theta_label(g.theta);
-                plot = plot.series(Series::new(
-                    th.clone(),
-                    est_points(&pts, |p| p.vn, y),
-                    SeriesStyle::Markers,
-                ));
+                plot = plot.series(
+                    Series::new(
+                        th.clone(),
+                        est_points(&pts, |p| p.vn, y),
+                        SeriesStyle::Markers,
+                    )
+                    .colour(j),
+                );
                 if let Ok(f) = pick(g) {
                     let vn: Vec<f64> = pts.iter().map(|p| p.vn).collect();
                     for s in fit_curves(f, &vn) {
-                        plot = plot.series(Series::new(
-                            format!("fit {} v_c, {th}", s.0),
-                            s.1,
-                            SeriesStyle::Line,
-                        ));
+                        plot = plot.series(
+                            Series::new(format!("fit {} v_c, {th}", s.0), s.1, SeriesStyle::Line)
+                                .colour(j),
+                        );
                     }
                 }
             }
@@ -374,7 +376,13 @@ fn fit_curves(f: &LogLinearFit, vn: &[f64]) -> Vec<(&'static str, Vec<PlotPoint>
         let on_side: Vec<f64> = vn
             .iter()
             .copied()
-            .filter(|&v| if name == "above" { v >= s.vn_c } else { v <= s.vn_c })
+            .filter(|&v| {
+                if name == "above" {
+                    v >= s.vn_c
+                } else {
+                    v <= s.vn_c
+                }
+            })
             .chain([s.vn_c])
             .collect();
         out.push((name, curve(s, &on_side)));
@@ -464,11 +472,7 @@ pub fn series_figures(
             "t (ms)",
             "plate force (dyn per cm of thickness)",
         );
-        let mut energy = Plot::new(
-            format!("Kinetic energy, {name}"),
-            "t (ms)",
-            "E_k / E0",
-        );
+        let mut energy = Plot::new(format!("Kinetic energy, {name}"), "t (ms)", "E_k / E0");
         for c in picks {
             let run = &data.runs[c.run];
             let Some(d) = details.get(&run.key) else {
@@ -485,7 +489,8 @@ pub fn series_figures(
             let ek = s.t.iter().zip(&s.e_kinetic);
             energy = energy.series(Series::new(
                 label,
-                ek.map(|(t, e)| PlotPoint::new(t * 1e3, e / run.e0)).collect(),
+                ek.map(|(t, e)| PlotPoint::new(t * 1e3, e / run.e0))
+                    .collect(),
                 SeriesStyle::Line,
             ));
         }
@@ -620,7 +625,10 @@ mod tests {
         };
         let n = disc.polygons.len() as i64;
         let svg = crack_svg(n, Some(&good)).unwrap();
-        assert!(svg.contains("<svg") && svg.contains("1 broken beams"), "{svg}");
+        assert!(
+            svg.contains("<svg") && svg.contains("1 broken beams"),
+            "{svg}"
+        );
         let e = crack_svg(n + 1, Some(&good)).unwrap_err();
         assert!(e.contains("polygons"), "{e}");
         let mut bad = good.clone();

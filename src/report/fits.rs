@@ -18,6 +18,7 @@
 use serde_json::{json, Map, Value};
 
 use super::data::{CampaignData, RunRow};
+use super::tables::fmt_num;
 use crate::analysis::powerlaw::pool_without_largest;
 use crate::analysis::{
     collapse, critical_point, fit_binned, fit_log_linear, fit_mle, BinnedFit, BinnedOptions,
@@ -254,8 +255,17 @@ fn fit_taus(
         .filter(|(v, _)| Some(*v) == nearest || *v > v0_c)
         .map(|(v0, at)| {
             let at_critical = Some(*v0) == nearest;
-            let per_run: Vec<Vec<f64>> = at.iter().map(|&i| data.fragments[i].mass.clone()).collect();
+            let per_run: Vec<Vec<f64>> =
+                at.iter().map(|&i| data.fragments[i].mass.clone()).collect();
             let masses = pool_without_largest(&per_run);
+            let floor = 3.0 * unit_mass;
+            let context = format!(
+                " ({} fragments pooled from {} runs, {} of at least 3 polygon masses = {} g)",
+                masses.len(),
+                at.len(),
+                masses.iter().filter(|&&m| m >= floor).count(),
+                fmt_num(floor)
+            );
             let ls = fit_binned(
                 &masses,
                 &BinnedOptions {
@@ -263,16 +273,16 @@ fn fit_taus(
                     ..BinnedOptions::default()
                 },
             )
-            .map_err(|e| e.to_string());
+            .map_err(|e| format!("{e}{context}"));
             let mle = fit_mle(
                 &masses,
                 &MleOptions {
-                    m_min_floor: Some(3.0 * unit_mass),
+                    m_min_floor: Some(floor),
                     gof_replicates: if at_critical { opts.gof_replicates } else { 0 },
                     ..MleOptions::default()
                 },
             )
-            .map_err(|e| e.to_string());
+            .map_err(|e| format!("{e}{context}"));
             TauAt {
                 v0: *v0,
                 at_critical,
@@ -314,13 +324,16 @@ fn fit_scaling(data: &CampaignData, groups: &[GroupFits], opts: &FitOptions) -> 
             .into_iter()
             .filter(|(v, _)| *v >= c.v0_c)
             .collect();
-        if above.len() >= 2 {
+        if above.len() >= MIN_COLLAPSE_GROUPS {
             chosen = Some((g, above));
             break;
         }
         why = format!(
-            "fewer than two velocities above v_c at theta = {} deg",
-            g.theta
+            "fewer than {MIN_COLLAPSE_GROUPS} velocities at or above v_c at theta = {} deg \
+             (largest R: {} cm, {} velocities)",
+            g.theta,
+            g.radius,
+            above.len()
         );
     }
     let fit_over_v0 = |y: bool, form: ScalingForm| -> Estimate<CollapseFit> {
@@ -335,17 +348,22 @@ fn fit_scaling(data: &CampaignData, groups: &[GroupFits], opts: &FitOptions) -> 
         Ok(CollapseFit {
             controls: levels.iter().map(|(v, _)| *v).collect(),
             members: levels.iter().map(|(_, at)| at.clone()).collect(),
-            fit: collapse(&gs, form, &copts).map_err(|e| e.to_string()),
+            fit: checked_collapse(&gs, form, &copts),
         })
     };
     let vx = fit_over_v0(false, ScalingForm::Scale);
     let vy = fit_over_v0(true, ScalingForm::ShiftScale);
 
-    // The R collapse: at theta, the velocity shared by the most radii (at least
-    // two), nearest radius_scaling_v0.
+    // The R collapse: at theta, the velocity at or above v_c of every radius that
+    // the most radii share (at least MIN_COLLAPSE_GROUPS), nearest
+    // radius_scaling_v0.
     let mut v0_radii: Vec<(f64, Vec<(f64, Vec<usize>)>)> = Vec::new();
     for g in groups.iter().filter(|g| Some(g.theta) == theta) {
+        let Ok(c) = &g.primary else { continue };
         for (v, at) in by_velocity(&data.runs, &g.runs) {
+            if v < c.v0_c {
+                continue;
+            }
             match v0_radii.iter_mut().find(|(x, _)| *x == v) {
                 Some((_, list)) => list.push((g.radius, at)),
                 None => v0_radii.push((v, vec![(g.radius, at)])),
@@ -356,7 +374,7 @@ fn fit_scaling(data: &CampaignData, groups: &[GroupFits], opts: &FitOptions) -> 
     let target = opts.radius_scaling_v0;
     let common = v0_radii
         .iter()
-        .filter(|(_, l)| l.len() == most && most >= 2)
+        .filter(|(_, l)| l.len() == most && most >= MIN_COLLAPSE_GROUPS)
         .min_by(|a, b| {
             (a.0 / target)
                 .ln()
@@ -364,7 +382,10 @@ fn fit_scaling(data: &CampaignData, groups: &[GroupFits], opts: &FitOptions) -> 
                 .total_cmp(&(b.0 / target).ln().abs())
         });
     let vy_radius = match common {
-        None => Err("needs at least two radii at a common velocity".to_string()),
+        None => Err(format!(
+            "needs {MIN_COLLAPSE_GROUPS} radii with a critical point and a common velocity \
+             at or above all their v_c (at most {most} here)"
+        )),
         Some((_, list)) => {
             let gs: Vec<CollapseGroup> = list
                 .iter()
@@ -376,7 +397,7 @@ fn fit_scaling(data: &CampaignData, groups: &[GroupFits], opts: &FitOptions) -> 
             Ok(CollapseFit {
                 controls: list.iter().map(|(r, _)| *r).collect(),
                 members: list.iter().map(|(_, at)| at.clone()).collect(),
-                fit: collapse(&gs, ScalingForm::ShiftScale, &copts).map_err(|e| e.to_string()),
+                fit: checked_collapse(&gs, ScalingForm::ShiftScale, &copts),
             })
         }
     };
@@ -388,6 +409,30 @@ fn fit_scaling(data: &CampaignData, groups: &[GroupFits], opts: &FitOptions) -> 
         v0: common.map(|(v, _)| *v),
         vy_radius,
     }
+}
+
+/// Fewest groups (velocities or radii) a collapse is fitted on: with two, a shift
+/// and a scale can always line two distributions up.
+pub const MIN_COLLAPSE_GROUPS: usize = 3;
+
+/// [`collapse`], refusing an optimum on the edge of the scanned exponent range (no
+/// collapse inside it).
+fn checked_collapse(
+    groups: &[CollapseGroup],
+    form: ScalingForm,
+    opts: &CollapseOptions,
+) -> Estimate<Collapse> {
+    let c = collapse(groups, form, opts).map_err(|e| e.to_string())?;
+    let (lo, hi) = opts.exponent_range;
+    let tol = 1e-3 * (hi - lo);
+    if c.exponent <= lo + tol || c.exponent >= hi - tol {
+        return Err(format!(
+            "the best exponent ({}) is on the edge of the scanned range [{lo}, {hi}]: the \
+             distributions do not collapse",
+            fmt_num(c.exponent)
+        ));
+    }
+    Ok(c)
 }
 
 /// The collapse of an optional fit, or the reason there is none.
@@ -445,14 +490,8 @@ fn log_fit_json(
     let at = [("radius", g.radius), ("theta", g.theta)];
     let sides: [(&str, Estimate<&SideFit>); 2] = match fit {
         Ok(f) => [
-            (
-                "above",
-                f.above.as_ref().map_err(|e| e.to_string()),
-            ),
-            (
-                "below",
-                f.below.as_ref().map_err(|e| e.to_string()),
-            ),
+            ("above", f.above.as_ref().map_err(|e| e.to_string())),
+            ("below", f.below.as_ref().map_err(|e| e.to_string())),
         ],
         Err(e) => [("above", Err(e.clone())), ("below", Err(e.clone()))],
     };
@@ -590,8 +629,8 @@ mod tests {
     use super::*;
     use crate::analysis::powerlaw::sample_power_law;
     use crate::analysis::stats::Resampler;
-    use crate::report::data::testdb::{empty, insert, FakeRun};
     use crate::report::data::load;
+    use crate::report::data::testdb::{empty, insert, FakeRun};
 
     const VC: f64 = 257.0;
     const TAU: f64 = 1.8;
@@ -687,13 +726,20 @@ mod tests {
 
         // N_f = 20 ln(v_n/v_c) + 10 above.
         let nf = g.nf.as_ref().unwrap().above.as_ref().unwrap();
-        println!("a = {:.2} +- {:.2}, N_c = {:.2}", nf.slope, nf.slope_err, nf.intercept);
+        println!(
+            "a = {:.2} +- {:.2}, N_c = {:.2}",
+            nf.slope, nf.slope_err, nf.intercept
+        );
         assert!((nf.slope - 20.0).abs() < 3.0 * nf.slope_err + 1.0, "{nf:?}");
 
         // tau at the velocity nearest v_c (250) and above.
         let at = g.tau.iter().find(|t| t.at_critical).unwrap();
         assert_eq!(at.v0, 250.0);
-        assert!(g.tau.iter().filter(|t| !t.at_critical).all(|t| t.v0 > c.v0_c));
+        assert!(g
+            .tau
+            .iter()
+            .filter(|t| !t.at_critical)
+            .all(|t| t.v0 > c.v0_c));
         let mle = at.mle.as_ref().unwrap();
         println!("tau mle = {:.3} +- {:.3}", mle.tau, mle.tau_err);
         assert!((mle.tau - TAU).abs() < 2.0 * mle.tau_err + 0.03, "{mle:?}");
@@ -711,12 +757,18 @@ mod tests {
             "alpha = {:.3} +- {:.3}, beta = {:.3} +- {:.3}, lambda1 = {:?}",
             vx.exponent, vx.exponent_err, vy.exponent, vy.exponent_err, vy.shift
         );
-        assert!((vx.exponent - ALPHA).abs() < 3.0 * vx.exponent_err + 0.05, "{vx:?}");
-        assert!((vy.exponent - BETA).abs() < 3.0 * vy.exponent_err + 0.05, "{vy:?}");
+        assert!(
+            (vx.exponent - ALPHA).abs() < 3.0 * vx.exponent_err + 0.05,
+            "{vx:?}"
+        );
+        assert!(
+            (vy.exponent - BETA).abs() < 3.0 * vy.exponent_err + 0.05,
+            "{vy:?}"
+        );
         assert!((vy.shift.unwrap() - LAMBDA1).abs() < 0.05, "{vy:?}");
-        // One common v0 per radius pair exists (100, 200), but R = 20 cm has one seed:
-        // the R collapse runs on it anyway; it needs only two groups.
-        assert!(s.v0.is_some());
+        // R = 20 cm has no critical point, and two radii are too few: no R collapse.
+        assert!(s.v0.is_none());
+        assert!(collapse_of(&s.vy_radius).unwrap_err().contains("radii"));
 
         // fits.json: the documented keys, and nulls with notes for R = 20 cm.
         let json = to_json("syn", &data, &fits);
@@ -741,14 +793,17 @@ mod tests {
             .find(|c| c["radius"] == 10.0 && c["method"] == "m2nd_peak")
             .unwrap();
         assert_eq!(peak["v0_c"].as_f64(), Some(c.v0_c));
-        assert_eq!(peak["specific_energy_c"].as_f64(), Some(0.5 * c.v0_c * c.v0_c));
+        assert_eq!(
+            peak["specific_energy_c"].as_f64(),
+            Some(0.5 * c.v0_c * c.v0_c)
+        );
         let r20: Vec<&Value> = crit.iter().filter(|c| c["radius"] == 20.0).collect();
         assert!(r20.iter().all(|c| c["v0_c"].is_null()));
         let notes = json["notes"].as_array().unwrap();
         let about_r20 = |prefix: &str| {
-            notes.iter().any(|n| {
-                n["radius"] == 20.0 && n["what"].as_str().unwrap().starts_with(prefix)
-            })
+            notes
+                .iter()
+                .any(|n| n["radius"] == 20.0 && n["what"].as_str().unwrap().starts_with(prefix))
         };
         assert!(about_r20("critical point (m2nd_peak)"));
         assert!(about_r20("N_f fit (above v_c)"));
@@ -800,15 +855,20 @@ mod tests {
         let json = to_json("low", &data, &fits);
         for key in ["critical_points", "nf_fit", "damage_fit"] {
             for e in json[key].as_array().unwrap() {
-                let field = if key == "critical_points" { "v0_c" } else { "slope" };
+                let field = if key == "critical_points" {
+                    "v0_c"
+                } else {
+                    "slope"
+                };
                 assert!(e[field].is_null(), "{key}: {e}");
             }
         }
         assert!(json["velocity_scaling"]["alpha"].is_null());
         let notes = json["notes"].as_array().unwrap();
         assert!(notes.iter().any(|n| n["what"] == "tau"));
-        assert!(notes
-            .iter()
-            .any(|n| n["what"].as_str().unwrap().starts_with("velocity scaling alpha")));
+        assert!(notes.iter().any(|n| n["what"]
+            .as_str()
+            .unwrap()
+            .starts_with("velocity scaling alpha")));
     }
 }

@@ -47,7 +47,10 @@ fn distinct(mut v: Vec<f64>) -> Vec<f64> {
 }
 
 fn list(v: &[f64]) -> String {
-    v.iter().map(|x| fmt_num(*x)).collect::<Vec<_>>().join(", ")
+    v.iter()
+        .map(|x| x.to_string())
+        .collect::<Vec<_>>()
+        .join(", ")
 }
 
 fn section_title(s: Section) -> &'static str {
@@ -70,7 +73,7 @@ fn note_line(n: &Value) -> String {
                 "theta" => "θ",
                 _ => "v0",
             };
-            at.push(format!("{name} = {}{unit}", fmt_num(x)));
+            at.push(format!("{name} = {x}{unit}"));
         }
     }
     let what = n.get("what").and_then(Value::as_str).unwrap_or("?");
@@ -206,7 +209,7 @@ pub fn render(p: &ReportParts) -> String {
         let _ = writeln!(
             w,
             "- R = {} cm, {}: {which}",
-            fmt_num(g.radius),
+            g.radius,
             theta_label(g.theta)
         );
     }
@@ -235,11 +238,7 @@ pub fn render(p: &ReportParts) -> String {
         let _ = writeln!(w, "### {}\n", section_title(s));
         for f in p.figures.iter().filter(|f| f.section == s) {
             let _ = writeln!(w, "![{}]({})\n", f.title, f.file);
-            let _ = writeln!(
-                w,
-                "*{}* {} ({} runs.)\n",
-                f.title, f.caption, f.runs
-            );
+            let _ = writeln!(w, "*{}* {} ({} runs.)\n", f.title, f.caption, f.runs);
         }
     }
 
@@ -255,7 +254,7 @@ pub fn render(p: &ReportParts) -> String {
             .iter()
             .filter(|q| q.radius == g.radius && q.theta == g.theta)
             .collect();
-        let title = format!("R = {} cm, {}", fmt_num(g.radius), theta_label(g.theta));
+        let title = format!("R = {} cm, {}", g.radius, theta_label(g.theta));
         let t = points_table("points", &title, &pts);
         let _ = writeln!(w, "### {title} ({} runs)\n", g.runs.len());
         let _ = writeln!(w, "{}", t.to_markdown());

@@ -9,6 +9,7 @@
 
 use std::path::Path;
 
+use plotters::coord::combinators::{BindKeyPoints, LogCoord, WithKeyPoints};
 use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
@@ -97,6 +98,9 @@ pub struct Series {
     pub points: Vec<PlotPoint>,
     /// Markers, line or both.
     pub style: SeriesStyle,
+    /// Palette index of the colour; default: the series' position in the plot (so a
+    /// fit line can share the colour of its data).
+    pub colour: Option<usize>,
 }
 
 impl Series {
@@ -106,7 +110,15 @@ impl Series {
             label: label.into(),
             points,
             style,
+            colour: None,
         }
+    }
+
+    /// Draws the series in palette colour `k` (taken modulo the palette size).
+    #[must_use]
+    pub fn colour(mut self, k: usize) -> Series {
+        self.colour = Some(k);
+        self
     }
 }
 
@@ -202,6 +214,28 @@ const PALETTE: [RGBColor; 7] = [
     RGBColor(0, 0, 0),
 ];
 
+/// A tick label: at most 4 significant digits without trailing zeros, scientific
+/// notation outside [1e-3, 1e5).
+fn tick(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v}");
+    }
+    let mag = v.abs().log10().floor() as i32;
+    if !(-3..5).contains(&mag) {
+        let m = v / 10f64.powi(mag);
+        let m = format!("{m:.2}");
+        let m = m.trim_end_matches('0').trim_end_matches('.');
+        return format!("{m}e{mag}");
+    }
+    let decimals = (3 - mag).max(0) as usize;
+    let s = format!("{v:.decimals$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
+}
+
 fn usable(v: f64, scale: AxisScale) -> bool {
     v.is_finite() && (scale == AxisScale::Linear || v > 0.0)
 }
@@ -230,6 +264,33 @@ fn padded_range(values: impl Iterator<Item = f64>, scale: AxisScale) -> Option<(
             (lo / f, hi * f)
         }
     })
+}
+
+/// Tick positions of a log axis over `(lo, hi)`: 1, 2, 5 times powers of ten, all
+/// nine multiples when that gives fewer than four, only the powers over many decades.
+fn log_ticks((lo, hi): (f64, f64)) -> Vec<f64> {
+    let ticks = |mult: &[f64]| -> Vec<f64> {
+        let (k0, k1) = (lo.log10().floor() as i32, hi.log10().ceil() as i32);
+        (k0..=k1)
+            .flat_map(|k| mult.iter().map(move |m| m * 10f64.powi(k)))
+            .filter(|v| *v >= lo * (1.0 - 1e-9) && *v <= hi * (1.0 + 1e-9))
+            .collect()
+    };
+    let t = ticks(&[1.0, 2.0, 5.0]);
+    if t.len() < 4 {
+        ticks(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0])
+    } else if t.len() > 12 {
+        ticks(&[1.0])
+    } else {
+        t
+    }
+}
+
+/// A log axis over `range` with [`log_ticks`] as its labelled points.
+fn log_axis(range: (f64, f64)) -> WithKeyPoints<LogCoord<f64>> {
+    (range.0..range.1)
+        .log_scale()
+        .with_key_points(log_ticks(range))
 }
 
 /// Renders `plot` as an SVG document.
@@ -265,19 +326,9 @@ pub fn render_svg(plot: &Plot) -> Result<String, PlotError> {
         let y_lin: RangedCoordf64 = (yr.0..yr.1).into();
         let result = match (plot.x_scale, plot.y_scale) {
             (AxisScale::Linear, AxisScale::Linear) => draw(&root, plot, x_lin, y_lin, yr.0),
-            (AxisScale::Linear, AxisScale::Log) => {
-                draw(&root, plot, x_lin, (yr.0..yr.1).log_scale(), yr.0)
-            }
-            (AxisScale::Log, AxisScale::Linear) => {
-                draw(&root, plot, (xr.0..xr.1).log_scale(), y_lin, yr.0)
-            }
-            (AxisScale::Log, AxisScale::Log) => draw(
-                &root,
-                plot,
-                (xr.0..xr.1).log_scale(),
-                (yr.0..yr.1).log_scale(),
-                yr.0,
-            ),
+            (AxisScale::Linear, AxisScale::Log) => draw(&root, plot, x_lin, log_axis(yr), yr.0),
+            (AxisScale::Log, AxisScale::Linear) => draw(&root, plot, log_axis(xr), y_lin, yr.0),
+            (AxisScale::Log, AxisScale::Log) => draw(&root, plot, log_axis(xr), log_axis(yr), yr.0),
         };
         result
             .and_then(|()| root.present().map_err(|e| e.to_string()))
@@ -328,6 +379,10 @@ where
         .y_desc(plot.y_label.as_str())
         .label_style(("sans-serif", 13))
         .axis_desc_style(("sans-serif", 15))
+        .x_labels(10)
+        .y_labels(8)
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
         .light_line_style(WHITE.mix(0.0))
         .bold_line_style(BLACK.mix(0.08))
         .draw()
@@ -337,7 +392,7 @@ where
         (r.start, r.end)
     };
     for (i, s) in plot.series.iter().enumerate() {
-        let color = PALETTE[i % PALETTE.len()];
+        let color = PALETTE[s.colour.unwrap_or(i) % PALETTE.len()];
         let pts: Vec<&PlotPoint> = s
             .points
             .iter()
@@ -425,7 +480,8 @@ where
         };
         anno?;
     }
-    for m in &plot.markers {
+    // Marker labels stagger downwards so that close lines keep readable labels.
+    for (k, m) in plot.markers.iter().enumerate() {
         let style = ShapeStyle::from(&BLACK.mix(0.6)).stroke_width(1);
         chart
             .draw_series([PathElement::new(
@@ -437,7 +493,7 @@ where
             .draw_series([EmptyElement::at((m.x, y_hi_axis))
                 + Text::new(
                     m.label.clone(),
-                    (4, 4),
+                    (4, 4 + 15 * k as i32),
                     ("sans-serif", 13).into_font().color(&BLACK),
                 )])
             .map_err(|e| err(&e))?;
@@ -554,6 +610,24 @@ mod tests {
         let text = std::fs::read_to_string(&path).unwrap();
         println!("wrote {} bytes of SVG", text.len());
         assert!(text.contains("<text") && (text.contains("<polyline") || text.contains("<path")));
+    }
+
+    #[test]
+    fn log_ticks_label_narrow_and_wide_ranges() {
+        let nine: Vec<f64> = (2..=10).map(|k| 100.0 * k as f64).collect();
+        assert_eq!(log_ticks((150.0, 1600.0)), nine);
+        assert_eq!(log_ticks((0.5, 20.0)), vec![0.5, 1.0, 2.0, 5.0, 10.0, 20.0]);
+        assert_eq!(log_ticks((1e-3, 1e8)).len(), 12);
+    }
+
+    #[test]
+    fn tick_labels_are_short() {
+        assert_eq!(tick(2.0e9), "2e9");
+        assert_eq!(tick(1.25e-5), "1.25e-5");
+        assert_eq!(tick(200.0), "200");
+        assert_eq!(tick(0.25), "0.25");
+        assert_eq!(tick(1500.0), "1500");
+        assert_eq!(tick(0.0), "0");
     }
 
     #[test]

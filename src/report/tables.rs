@@ -14,8 +14,10 @@ use crate::analysis::{LogLinearFit, SideFit};
 /// One cell of a table.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Cell {
-    /// A number.
+    /// A number, rounded for reading in Markdown.
     Num(f64),
+    /// A number written exactly as stored (grid coordinates: R, theta, v0).
+    Exact(f64),
     /// An integer.
     Int(i64),
     /// Text.
@@ -114,7 +116,13 @@ pub fn fmt_est(x: f64, err: Option<f64>) -> String {
         (mag, format!("e{mag}"))
     };
     let (xs, es) = (x / 10f64.powi(scale), e / 10f64.powi(scale));
-    let decimals = (1 - es.log10().floor() as i32).max(0) as usize;
+    // Two significant digits of the error, at most seven of the value.
+    let x_mag = if xs == 0.0 {
+        0
+    } else {
+        xs.abs().log10().floor() as i32
+    };
+    let decimals = (1 - es.log10().floor() as i32).min(6 - x_mag).max(0) as usize;
     if suffix.is_empty() {
         format!("{xs:.decimals$} ± {es:.decimals$}")
     } else {
@@ -166,6 +174,7 @@ impl Table {
                 .iter()
                 .map(|c| match c {
                     Cell::Num(x) => fmt_num(*x),
+                    Cell::Exact(x) => x.to_string(),
                     Cell::Int(i) => i.to_string(),
                     Cell::Text(t) => md_escape(t),
                     Cell::Est(x, e) => fmt_est(*x, *e),
@@ -205,7 +214,7 @@ impl Table {
             let mut fields = Vec::new();
             for (c, col) in row.iter().zip(&self.columns) {
                 let (v, e) = match c {
-                    Cell::Num(x) => (x.to_string(), None),
+                    Cell::Num(x) | Cell::Exact(x) => (x.to_string(), None),
                     Cell::Int(i) => (i.to_string(), None),
                     Cell::Text(t) => (csv_field(t), None),
                     Cell::Est(x, e) => (x.to_string(), Some(e.map(|e| e.to_string()))),
@@ -246,9 +255,9 @@ pub fn points_table(name: &str, title: &str, points: &[&PointStats]) -> Table {
     );
     for p in points {
         t.rows.push(vec![
-            Cell::Num(p.radius),
-            Cell::Num(p.theta),
-            Cell::Num(p.v0),
+            Cell::Exact(p.radius),
+            Cell::Exact(p.theta),
+            Cell::Exact(p.v0),
             Cell::Num(p.vn),
             Cell::Int(p.runs as i64),
             Cell::Num(p.specific_energy),
@@ -292,9 +301,9 @@ pub fn missing_table(data: &CampaignData) -> Table {
             failed,
         } = g;
         t.rows.push(vec![
-            Cell::Num(*radius),
-            Cell::Num(*theta),
-            Cell::Num(*v0),
+            Cell::Exact(*radius),
+            Cell::Exact(*theta),
+            Cell::Exact(*v0),
             Cell::Int(*jobs as i64),
             Cell::Int(*done as i64),
             Cell::Int(*pending as i64),
@@ -327,7 +336,11 @@ pub fn critical_table(fits: &Fits) -> Table {
     );
     for g in &fits.groups {
         for (m, c) in &g.critical {
-            let head = [Cell::Num(g.radius), Cell::Num(g.theta), Cell::Text(m.name().into())];
+            let head = [
+                Cell::Exact(g.radius),
+                Cell::Exact(g.theta),
+                Cell::Text(m.name().into()),
+            ];
             let rest = match c {
                 Ok(c) => vec![
                     Cell::Est(c.v0_c, Some(c.v0_c_err)),
@@ -359,9 +372,7 @@ pub fn log_fit_table(
 ) -> Table {
     let mut t = Table::new(
         name,
-        &format!(
-            "{what} = a ln(v_n/v_c) + {what}_c above v_c, {what} = s v_n + {what}_0 below"
-        ),
+        &format!("{what} = a ln(v_n/v_c) + {what}_c above v_c, {what} = s v_n + {what}_0 below"),
         vec![
             Column::new("R", "cm"),
             Column::new("theta", "deg"),
@@ -382,7 +393,11 @@ pub fn log_fit_table(
             Err(e) => [("above", Err(e.clone())), ("below", Err(e.clone()))],
         };
         for (side, f) in sides {
-            let head = [Cell::Num(g.radius), Cell::Num(g.theta), Cell::Text(side.into())];
+            let head = [
+                Cell::Exact(g.radius),
+                Cell::Exact(g.theta),
+                Cell::Text(side.into()),
+            ];
             let rest = match f {
                 Ok(f) => vec![
                     Cell::Est(f.slope, Some(f.slope_err)),
@@ -428,9 +443,9 @@ pub fn tau_table(fits: &Fits) -> Table {
         for a in &g.tau {
             let head = || {
                 [
-                    Cell::Num(g.radius),
-                    Cell::Num(g.theta),
-                    Cell::Num(a.v0),
+                    Cell::Exact(g.radius),
+                    Cell::Exact(g.theta),
+                    Cell::Exact(a.v0),
                     Cell::Text(if a.at_critical { "yes" } else { "" }.into()),
                 ]
             };
@@ -497,8 +512,8 @@ pub fn scaling_table(fits: &Fits) -> Table {
     let fixed = |r: Option<f64>| {
         format!(
             "R = {} cm, theta = {} deg",
-            r.map_or("—".into(), fmt_num),
-            s.theta.map_or("—".into(), fmt_num)
+            r.map_or("—".into(), |x| x.to_string()),
+            s.theta.map_or("—".into(), |x| x.to_string())
         )
     };
     let rows = [
@@ -509,8 +524,8 @@ pub fn scaling_table(fits: &Fits) -> Table {
             "R",
             format!(
                 "v0 = {} cm/s, theta = {} deg",
-                s.v0.map_or("—".into(), fmt_num),
-                s.theta.map_or("—".into(), fmt_num)
+                s.v0.map_or("—".into(), |x| x.to_string()),
+                s.theta.map_or("—".into(), |x| x.to_string())
             ),
             &s.vy_radius,
         ),
@@ -566,6 +581,8 @@ mod tests {
         assert_eq!(fmt_est(0.5123, None), "0.5123");
         assert_eq!(fmt_est(3.0, Some(0.0)), "3.000 ± 0");
         assert_eq!(fmt_est(1.234e8, Some(5.6e6)), "(1.234 ± 0.056)e8");
+        // A vanishing error does not print a wall of digits.
+        assert_eq!(fmt_est(-74.7351224, Some(4e-14)), "-74.73512 ± 0.00000");
     }
 
     fn sample() -> Table {
@@ -583,8 +600,10 @@ mod tests {
             Cell::Est(12.5, Some(0.25)),
             Cell::Text("a, \"b\"".into()),
         ]);
-        t.rows.push(vec![Cell::Num(0.1), Cell::Est(3.0, None), Cell::Missing]);
-        t.rows.push(vec![Cell::Int(7), Cell::Missing, Cell::Text("x|y".into())]);
+        t.rows
+            .push(vec![Cell::Num(0.1), Cell::Est(3.0, None), Cell::Missing]);
+        t.rows
+            .push(vec![Cell::Int(7), Cell::Missing, Cell::Text("x|y".into())]);
         t
     }
 
