@@ -173,7 +173,7 @@ fn est_points(
 }
 
 /// The grid points of one (R, theta).
-fn points_of<'d>(data: &'d CampaignData, radius: f64, theta: f64) -> Vec<&'d PointStats> {
+fn points_of(data: &CampaignData, radius: f64, theta: f64) -> Vec<&PointStats> {
     data.points
         .iter()
         .filter(|p| p.radius == radius && p.theta == theta)

@@ -144,8 +144,11 @@ pub fn groups(runs: &[RunRow]) -> Vec<(f64, f64, Vec<usize>)> {
     out
 }
 
+/// Values of a control parameter (v0 or R), each with its run indices.
+pub(crate) type Levels = Vec<(f64, Vec<usize>)>;
+
 /// The distinct v0 of `idx` (ascending) with the run indices at each.
-pub(crate) fn by_velocity(runs: &[RunRow], idx: &[usize]) -> Vec<(f64, Vec<usize>)> {
+pub(crate) fn by_velocity(runs: &[RunRow], idx: &[usize]) -> Levels {
     let mut sorted = idx.to_vec();
     sorted.sort_by(|&a, &b| runs[a].v0.total_cmp(&runs[b].v0));
     let mut out: Vec<(f64, Vec<usize>)> = Vec::new();
@@ -316,7 +319,7 @@ fn fit_scaling(data: &CampaignData, groups: &[GroupFits], opts: &FitOptions) -> 
     };
     let theta = groups.iter().map(|g| g.theta).max_by(f64::total_cmp);
     // The v0 collapse: the largest R at that theta with two velocities above v_c.
-    let mut chosen: Option<(&GroupFits, Vec<(f64, Vec<usize>)>)> = None;
+    let mut chosen: Option<(&GroupFits, Levels)> = None;
     let mut why = "no (R, theta) has a critical point".to_string();
     for g in groups.iter().rev().filter(|g| Some(g.theta) == theta) {
         let Ok(c) = &g.primary else { continue };
@@ -357,7 +360,7 @@ fn fit_scaling(data: &CampaignData, groups: &[GroupFits], opts: &FitOptions) -> 
     // The R collapse: at theta, the velocity at or above v_c of every radius that
     // the most radii share (at least MIN_COLLAPSE_GROUPS), nearest
     // radius_scaling_v0.
-    let mut v0_radii: Vec<(f64, Vec<(f64, Vec<usize>)>)> = Vec::new();
+    let mut v0_radii: Vec<(f64, Levels)> = Vec::new();
     for g in groups.iter().filter(|g| Some(g.theta) == theta) {
         let Ok(c) = &g.primary else { continue };
         for (v, at) in by_velocity(&data.runs, &g.runs) {

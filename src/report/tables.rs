@@ -103,9 +103,10 @@ pub fn fmt_num(x: f64) -> String {
 /// same decimal place; scientific values share one exponent: `(1.234 ± 0.056)e8`.
 pub fn fmt_est(x: f64, err: Option<f64>) -> String {
     let Some(e) = err.filter(|e| e.is_finite() && *e > 0.0 && x.is_finite()) else {
-        return match err {
-            Some(e) if e == 0.0 => format!("{} ± 0", fmt_num(x)),
-            _ => fmt_num(x),
+        return if err == Some(0.0) {
+            format!("{} ± 0", fmt_num(x))
+        } else {
+            fmt_num(x)
         };
     };
     let big = x.abs().max(e);
