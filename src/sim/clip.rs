@@ -220,7 +220,15 @@ pub fn overlap_with_thickness(a: &[Vec2], b: &[Vec2]) -> Option<Overlap> {
 /// Clips segment `p`-`q` to the convex counter-clockwise polygon `poly`, testing its
 /// edges from `start` on (the edge most likely to reject first). Returns the
 /// parameter interval (t0, t1) inside, if any.
-/// Sets `*degenerate` when an endpoint lies exactly on an edge line.
+/// A crossing of a segment whose two endpoints lie this close to the line
+/// (|cross(e, p - b)| + |cross(e, q - b)| below this, cm^2) is ill-conditioned: its
+/// position, computed once from each polygon's side, could differ by more than
+/// ~1e-9 cm and leave Green's boundary loop open. Such overlaps go to
+/// Sutherland-Hodgman, which computes every crossing once.
+const ILL_CONDITIONED: f64 = 1e-7;
+
+/// Sets `*degenerate` when an endpoint lies exactly on an edge line or a crossing is
+/// ill-conditioned (see [`ILL_CONDITIONED`]).
 #[inline(always)]
 fn clip_segment_params(
     p: Vec2,
@@ -245,8 +253,14 @@ fn clip_segment_params(
             if sq < 0.0 {
                 return None;
             }
+            if sq - sp < ILL_CONDITIONED {
+                *degenerate = true;
+            }
             t0 = t0.max(sp / (sp - sq));
         } else if sq < 0.0 {
+            if sp - sq < ILL_CONDITIONED {
+                *degenerate = true;
+            }
             t1 = t1.min(sp / (sp - sq));
         }
         if t0 >= t1 {
@@ -264,7 +278,8 @@ fn clip_segment_params(
 /// edges at the first test). `origin` is a nearby point, for accuracy.
 ///
 /// A vertex exactly on the other polygon's edge line (collinear boundaries, where
-/// Green's sum would count a shared piece twice) hands over to [`clip_convex`].
+/// Green's sum would count a shared piece twice) or a nearly parallel crossing hands
+/// over to [`clip_convex`].
 pub fn overlap(a: &[Vec2], b: &[Vec2], fa: usize, fb: usize, origin: Vec2) -> Option<Overlap> {
     let mut degenerate = false;
     let g = overlap_green(a, b, fa, fb, origin, &mut degenerate);
@@ -620,5 +635,60 @@ mod tests {
         let (area, c) = below_plate(&a);
         assert!((area - 2.0).abs() < 1e-12);
         assert!((c - Vec2::new(1.0, -0.5)).norm() < 1e-12);
+    }
+}
+
+#[cfg(test)]
+mod disc_pair_tests {
+    use super::*;
+    use crate::sim::{Disc, Params};
+
+    /// Bonded neighbours of a real disc, pressed and turned slightly (the common case
+    /// in the step loop, where the shared edges are nearly collinear): the Green
+    /// overlap agrees with Sutherland-Hodgman.
+    #[test]
+    fn nearly_collinear_neighbours_agree_with_sutherland_hodgman() {
+        let disc = Disc::build(&Params {
+            radius: 10.0,
+            ..Params::default()
+        })
+        .unwrap();
+        let mut x = 42u64;
+        let mut rnd = move || {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let (mut o, mut s) = (ClipOutput::default(), ClipOutput::default());
+        let mut worst: f64 = 0.0;
+        for (n, b) in disc.beams.iter().enumerate() {
+            let (pa, pb) = (&disc.polygons[b.i as usize], &disc.polygons[b.j as usize]);
+            for scale in [0.0, 1e-12, 1e-9, 1e-6, 1e-3] {
+                let (dx, dy, rot) = (rnd() * scale, rnd() * scale, rnd() * scale);
+                let a: Vec<Vec2> = pa.local.iter().map(|v| v + pa.center).collect();
+                let (c, sn) = (rot.cos(), rot.sin());
+                let bb: Vec<Vec2> = pb
+                    .local
+                    .iter()
+                    .map(|v| {
+                        pb.center
+                            + Vec2::new(dx, dy)
+                            + Vec2::new(c * v.x - sn * v.y, sn * v.x + c * v.y)
+                    })
+                    .collect();
+                let g = overlap(&a, &bb, n % a.len(), 0, pa.center);
+                let sh = if clip_convex(&a, &bb, &mut o, &mut s) {
+                    polygon_area_centroid(o.points()).0
+                } else {
+                    0.0
+                };
+                let ga = g.map_or(0.0, |g| g.area);
+                let err = (ga - sh).abs();
+                worst = worst.max(err);
+                assert!(err < 1e-9, "beam {n} scale {scale}: green {ga:e} sh {sh:e}");
+            }
+        }
+        eprintln!("worst area difference {worst:e}");
     }
 }
