@@ -12,6 +12,7 @@ pub(crate) struct Ctx<'a> {
 }
 
 impl Ctx<'_> {
+    /// An `Invalid` error at `key`.
     pub fn err(&self, key: impl Into<String>, reason: impl Into<String>) -> SpecError {
         SpecError::Invalid {
             file: self.file.to_string(),
@@ -33,6 +34,7 @@ pub(crate) fn kind(v: &Value) -> String {
     }
 }
 
+/// Refuses any key of `m` (at dotted `path`) not in `allowed`.
 pub(crate) fn check_keys(
     ctx: &Ctx,
     path: &str,
@@ -55,6 +57,7 @@ pub(crate) fn check_keys(
     Ok(())
 }
 
+/// An integer in 1..=max.
 pub(crate) fn positive_int(ctx: &Ctx, key: &str, v: &Value, max: u64) -> Result<u64, SpecError> {
     match v.as_u64() {
         Some(n) if (1..=max).contains(&n) => Ok(n),
@@ -65,6 +68,7 @@ pub(crate) fn positive_int(ctx: &Ctx, key: &str, v: &Value, max: u64) -> Result<
     }
 }
 
+/// A finite number (integer or float).
 pub(crate) fn number(ctx: &Ctx, key: &str, v: &Value) -> Result<f64, SpecError> {
     v.as_f64()
         .filter(|x| x.is_finite())
@@ -91,6 +95,7 @@ pub(crate) fn number_list(ctx: &Ctx, key: &str, v: &Value) -> Result<Vec<f64>, S
     Ok(out)
 }
 
+/// Refuses a value listed twice.
 pub(crate) fn no_duplicates<T: PartialOrd + Copy + std::fmt::Display>(
     ctx: &Ctx,
     key: &str,
