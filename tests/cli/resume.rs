@@ -31,9 +31,12 @@ fn sigkill_at_random_moments_loses_and_duplicates_nothing() {
         | 1;
     eprintln!("kill-moment seed: {seed}");
     let mut rng = Rng(seed);
+    // Up to KILLS rounds: start a run, SIGKILL it at a random moment (unless it ends
+    // first); then one run to the end, however slow the machine.
+    const KILLS: usize = 6;
     let mut kills = 0;
-    let start = Instant::now();
-    loop {
+    let mut finished = false;
+    while kills < KILLS && !finished {
         let mut child = bin()
             .args(["run", spec, "--db", "r.sqlite", "--jobs", "2"])
             .current_dir(d.tmp.path())
@@ -41,39 +44,33 @@ fn sigkill_at_random_moments_loses_and_duplicates_nothing() {
             .stderr(std::process::Stdio::null())
             .spawn()
             .unwrap();
-        let wait = Duration::from_millis(150 + rng.below(600));
-        let deadline = Instant::now() + wait;
-        let mut exited = None;
-        while Instant::now() < deadline {
+        let deadline = Instant::now() + Duration::from_millis(150 + rng.below(600));
+        while Instant::now() < deadline && !finished {
             if let Some(status) = child.try_wait().unwrap() {
-                exited = Some(status);
-                break;
+                assert!(status.success(), "run failed: {status}");
+                finished = true;
             }
             std::thread::sleep(Duration::from_millis(5));
         }
-        match exited {
-            Some(status) => {
-                assert!(status.success(), "run failed: {status}");
-                break;
-            }
-            None => {
-                child.kill().unwrap(); // SIGKILL
-                child.wait().unwrap();
-                kills += 1;
-                if d.path("r.sqlite").exists() {
-                    // Between kills the store is always consistent, bar jobs left running.
-                    let c = db(&d.path("r.sqlite"));
-                    let done = int(&c, "SELECT count(*) FROM jobs WHERE status = 'done'");
-                    assert_eq!(done, int(&c, "SELECT count(*) FROM runs"));
-                }
+        if !finished {
+            child.kill().unwrap(); // SIGKILL
+            child.wait().unwrap();
+            kills += 1;
+            if d.path("r.sqlite").exists() {
+                // Between kills the store is always consistent, bar jobs left running.
+                let c = db(&d.path("r.sqlite"));
+                let done = int(&c, "SELECT count(*) FROM jobs WHERE status = 'done'");
+                assert_eq!(done, int(&c, "SELECT count(*) FROM runs"));
             }
         }
-        assert!(start.elapsed() < Duration::from_secs(120), "did not finish");
     }
     assert!(
         kills >= 3,
         "only {kills} kills: make the jobs slower or the waits shorter"
     );
+    if !finished {
+        d.ok(&["run", spec, "--db", "r.sqlite", "--jobs", "2"]);
+    }
     let path = d.path("r.sqlite");
     check_consistent(&path);
     let c = db(&path);
@@ -83,7 +80,7 @@ fn sigkill_at_random_moments_loses_and_duplicates_nothing() {
     );
     assert_eq!(int(&c, "SELECT count(*) FROM runs"), 40);
     assert_eq!(int(&c, "SELECT count(DISTINCT key) FROM runs"), 40);
-    // Some jobs were interrupted and started again.
+    // How many claims the kills cost (jobs killed in flight ran again).
     eprintln!(
         "{kills} kills; attempts: {}",
         int(&c, "SELECT sum(attempts) FROM jobs")
