@@ -1,14 +1,14 @@
 //! Must show 8: the database opens in the stock `sqlite3` shell, and every SQL example
-//! of the README's "Campaigns" section (docs/README-campaigns.md) runs there.
+//! of README.md runs there.
 
 use std::path::PathBuf;
 use std::process::Command;
 
 use crate::util::{tiny_spec, Dir};
 
-/// The ```sql blocks of the campaigns README, one statement each.
+/// The ```sql blocks of README.md, one statement each.
 fn readme_queries() -> Vec<String> {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("docs/README-campaigns.md");
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("README.md");
     let text = std::fs::read_to_string(path).unwrap();
     let mut out = Vec::new();
     let mut block: Option<String> = None;
@@ -33,7 +33,7 @@ fn readme_queries() -> Vec<String> {
 fn stock_sqlite3_shell_runs_the_readme_queries() {
     let Ok(version) = Command::new("sqlite3").arg("--version").output() else {
         panic!(
-            "the sqlite3 shell is not installed (apt-get install sqlite3; see .ci/needs-apt.txt)"
+            "the sqlite3 shell is not installed (apt-get install sqlite3; .ci/run installs it)"
         );
     };
     eprintln!(
