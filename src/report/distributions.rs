@@ -299,7 +299,7 @@ pub fn velocity_figures(set: &mut FigureSet, data: &CampaignData, fits: &Fits) -
     )?;
     let at_v0 = match (s.v0, s.theta) {
         (Some(v), Some(t)) => format!("v0 = {} cm/s, {}", fmt_short(v), theta_label(t)),
-        _ => "no common velocity of two radii".to_string(),
+        _ => "no common velocity of three radii above their v_c".to_string(),
     };
     let stem_r = match s.v0 {
         Some(v) => format!("vy_by_R_v0{}", tag(v)),

@@ -431,6 +431,7 @@ pub fn tau_table(fits: &Fits) -> Table {
             Column::new("theta", "deg"),
             Column::new("v0", "cm/s"),
             Column::new("at v_c", ""),
+            Column::new("runs", ""),
             Column::new("method", ""),
             Column::est("tau", ""),
             Column::new("m_min", "g"),
@@ -448,6 +449,7 @@ pub fn tau_table(fits: &Fits) -> Table {
                     Cell::Exact(g.theta),
                     Cell::Exact(a.v0),
                     Cell::Text(if a.at_critical { "yes" } else { "" }.into()),
+                    Cell::Int(a.runs as i64),
                 ]
             };
             let ls = match &a.ls {
@@ -507,6 +509,7 @@ pub fn scaling_table(fits: &Fits) -> Table {
             Column::est("shift", ""),
             Column::new("groups", ""),
             Column::new("fragments", ""),
+            Column::new("runs", ""),
             Column::new("note", ""),
         ],
     );
@@ -537,6 +540,10 @@ pub fn scaling_table(fits: &Fits) -> Table {
             Cell::Text(control.into()),
             Cell::Text(at),
         ];
+        let runs = match fit {
+            Ok(f) => Cell::Int(f.members.iter().map(Vec::len).sum::<usize>() as i64),
+            Err(_) => Cell::Missing,
+        };
         let rest = match collapse_of(fit) {
             Ok(c) => vec![
                 Cell::Est(c.exponent, Some(c.exponent_err)),
@@ -546,6 +553,7 @@ pub fn scaling_table(fits: &Fits) -> Table {
                 },
                 Cell::Int(c.groups as i64),
                 Cell::Int(c.samples as i64),
+                runs,
                 Cell::Text(format!("A^2 = {}", fmt_num(c.measure))),
             ],
             Err(e) => vec![
@@ -553,6 +561,7 @@ pub fn scaling_table(fits: &Fits) -> Table {
                 Cell::Missing,
                 Cell::Missing,
                 Cell::Missing,
+                runs,
                 reason(&e),
             ],
         };
