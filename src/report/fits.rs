@@ -8,9 +8,12 @@
 //! least squares and maximum likelihood) at the grid velocity nearest v0_c and at
 //! every grid velocity above it, from the fragments pooled over seeds without each
 //! run's largest. Across the campaign: the velocity-distribution collapse exponents
-//! (MODEL.md section 6) at the largest angle and the largest radius with at least two
-//! velocities above v_c; gamma and lambda2 over R at the common velocity nearest
-//! 400 cm/s (the paper's).
+//! (MODEL.md section 6) over the velocities at or above v_c, at the largest angle and
+//! the largest radius that has at least three of them; gamma and lambda2 over R at the
+//! velocity nearest 400 cm/s (the paper's) that the most radii (at least three) share
+//! at or above their v_c. With two groups a shift and a scale line any two
+//! distributions up, so fewer are refused; so is an exponent on the edge of the
+//! scanned range.
 //!
 //! An estimate that cannot be made is kept as its reason: in `fits.json` its numbers
 //! are `null` and a `notes` entry says why.
@@ -318,12 +321,13 @@ fn fit_scaling(data: &CampaignData, groups: &[GroupFits], opts: &FitOptions) -> 
         ..CollapseOptions::default()
     };
     let theta = groups.iter().map(|g| g.theta).max_by(f64::total_cmp);
-    // The v0 collapse: the largest R at that theta with two velocities above v_c.
+    // The v0 collapse: the largest R at that theta with MIN_COLLAPSE_GROUPS
+    // velocities at or above v_c.
     let mut chosen: Option<(&GroupFits, Levels)> = None;
     let mut why = "no (R, theta) has a critical point".to_string();
     for g in groups.iter().rev().filter(|g| Some(g.theta) == theta) {
         let Ok(c) = &g.primary else { continue };
-        let above: Vec<(f64, Vec<usize>)> = by_velocity(&data.runs, &g.runs)
+        let above: Levels = by_velocity(&data.runs, &g.runs)
             .into_iter()
             .filter(|(v, _)| *v >= c.v0_c)
             .collect();

@@ -193,8 +193,9 @@ pub fn render(p: &ReportParts) -> String {
         "Located between grid points by a local parabola (in ln v0, 5 points) around the \
          peak of mean m_2nd/m_tot (`m2nd_peak`), the peak of mean (M2/M1)/m_tot \
          (`m2_m1_peak`) and the steepest descent of mean m_max/m_tot (`mmax_inflection`); \
-         errors: bootstrap over seeds. The fits below use the first criterion that could be \
-         located (in this order):\n"
+         errors: bootstrap over seeds; v_n,c = v0_c sin θ and the critical specific energy \
+         E0/m_tot_c = v0_c²/2 follow from it. The fits below use the first criterion that \
+         could be located (in this order):\n"
     );
     for g in &p.fits.groups {
         let which = match &g.primary {

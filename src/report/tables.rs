@@ -250,8 +250,8 @@ pub fn points_table(name: &str, title: &str, points: &[&PointStats]) -> Table {
             Column::est("(M2/M1)/m_tot", ""),
             Column::est("N_f", ""),
             Column::est("d", ""),
-            Column::est("E_k,final/E0", ""),
-            Column::est("F_plate,max", "dyn"),
+            Column::est("E_k_final/E0", ""),
+            Column::est("F_plate_max", "dyn"),
         ],
     );
     for p in points {
@@ -329,8 +329,8 @@ pub fn critical_table(fits: &Fits) -> Table {
             Column::new("theta", "deg"),
             Column::new("method", ""),
             Column::est("v0_c", "cm/s"),
-            Column::est("v_n,c", "cm/s"),
-            Column::est("E0/m_tot at v_c", "erg/g"),
+            Column::est("vn_c", "cm/s"),
+            Column::est("E0/m_tot_c", "erg/g"),
             Column::new("runs", ""),
             Column::new("note", ""),
         ],
