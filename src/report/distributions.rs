@@ -7,8 +7,9 @@
 //! of the fragments pooled over seeds, the largest of each run left out, n all of
 //! them: the normalisation of the log-binned fit, so its line `A m^-tau` lies on the
 //! points; the MLE line is `(n_tail/n) (tau-1)/m_min (m/m_min)^-tau` above m_min.
-//! Velocity densities are normalised per fragment over 30 equal bins spanning the
-//! 0.5 %-99.5 % quantiles of everything on the plot; a collapsed density is that of
+//! Velocity densities are normalised per fragment over equal bins (about sqrt(n) for
+//! the mean group size n, 6 to 30) spanning the 0.5 %-99.5 % quantiles of everything
+//! on the plot; a collapsed density is that of
 //! u = (v + lambda p) p^-a, which is p^a n(v).
 
 use super::data::CampaignData;
@@ -149,7 +150,9 @@ fn densities(samples: &[Vec<f64>]) -> Vec<Vec<PlotPoint>> {
     } else {
         (lo - 0.5, lo + 0.5)
     };
-    let bins = 30;
+    // About sqrt(n) bins for the mean group size n, 6 to 30.
+    let mean_n = all.len() as f64 / samples.len().max(1) as f64;
+    let bins = (mean_n.sqrt().round() as usize).clamp(6, 30);
     let w = (hi - lo) / bins as f64;
     samples
         .iter()
