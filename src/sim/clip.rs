@@ -1,11 +1,11 @@
 //! Convex polygon clipping (Sutherland-Hodgman) and polygon area/centroid.
 //!
-//! Two ways to intersect convex polygons: [`overlap`] (area, centroid and contact
-//! line by Green's theorem over the boundary parts inside the other polygon, with no
-//! buffers: the contact force's hot path) and [`clip_convex`] (Sutherland-Hodgman,
-//! the intersection polygon itself with its boundary crossings tagged: cutting the
-//! disc out of the tessellation, and the test oracle of `overlap`). Plus the plate
-//! cut and polygon area, centroid and polar moment.
+//! Convex polygon clipping (Sutherland-Hodgman) on fixed-capacity buffers (the step
+//! loop allocates nothing), with the output vertices that are crossings of the two
+//! boundaries tagged (the points S1, S2 of the contact line); the plate cut; polygon
+//! area, centroid and polar moment. The contact hot path clips from the edge facing
+//! the other polygon and skips edges whose half-plane holds the subject's bounding
+//! circle ([`clip_convex_from`]).
 
 use super::Vec2;
 
@@ -100,6 +100,23 @@ pub fn clip_convex(
     out: &mut ClipOutput,
     scratch: &mut ClipOutput,
 ) -> bool {
+    clip_convex_from(subject, Vec2::zeros(), f64::INFINITY, clip, 0, out, scratch)
+}
+
+/// [`clip_convex`] for a subject known to lie within `radius` of `center` (clip edges
+/// whose half-plane holds that whole circle are skipped unseen), starting at edge
+/// `start` of `clip` (any edge gives the same polygon; the edge facing the subject
+/// cuts most away first and makes the other stages cheap).
+pub fn clip_convex_from(
+    subject: &[Vec2],
+    center: Vec2,
+    radius: f64,
+    clip: &[Vec2],
+    start: usize,
+    out: &mut ClipOutput,
+    scratch: &mut ClipOutput,
+) -> bool {
+    let r2 = radius * radius;
     let n = subject.len().min(MAX_CLIP);
     let mut src: &mut ClipOutput = out;
     let mut dst: &mut ClipOutput = scratch;
@@ -110,9 +127,19 @@ pub fn clip_convex(
     let m = clip.len();
     let mut swapped = false;
     let mut ok = true;
-    for k in 0..m {
+    let start = if start < m { start } else { 0 };
+    for step in 0..m {
+        let k = if start + step < m {
+            start + step
+        } else {
+            start + step - m
+        };
         let q0 = clip[k];
         let e = clip[if k + 1 == m { 0 } else { k + 1 }] - q0;
+        let sc = cross(e, center - q0);
+        if sc > 0.0 && sc * sc >= r2 * e.norm_squared() {
+            continue;
+        }
         // Signed distances (times |e|) of the current vertices; skip edges that cut
         // nothing, stop when everything is outside.
         let mut any_out = false;
@@ -220,150 +247,6 @@ pub fn overlap_with_thickness(a: &[Vec2], b: &[Vec2]) -> Option<Overlap> {
 /// Clips segment `p`-`q` to the convex counter-clockwise polygon `poly`, testing its
 /// edges from `start` on (the edge most likely to reject first). Returns the
 /// parameter interval (t0, t1) inside, if any.
-/// A crossing of a segment whose two endpoints lie this close to the line
-/// (|cross(e, p - b)| + |cross(e, q - b)| below this, cm^2) is ill-conditioned: its
-/// position, computed once from each polygon's side, could differ by more than
-/// ~1e-9 cm and leave Green's boundary loop open. Such overlaps go to
-/// Sutherland-Hodgman, which computes every crossing once.
-const ILL_CONDITIONED: f64 = 1e-7;
-
-/// Sets `*degenerate` when an endpoint lies exactly on an edge line or a crossing is
-/// ill-conditioned (see [`ILL_CONDITIONED`]).
-#[inline(always)]
-fn clip_segment_params(
-    p: Vec2,
-    q: Vec2,
-    poly: &[Vec2],
-    start: usize,
-    degenerate: &mut bool,
-) -> Option<(f64, f64)> {
-    let m = poly.len();
-    let (mut t0, mut t1) = (0.0f64, 1.0f64);
-    let mut k = start;
-    for _ in 0..m {
-        let b0 = poly[k];
-        let k1 = if k + 1 == m { 0 } else { k + 1 };
-        let e = poly[k1] - b0;
-        let sp = cross(e, p - b0);
-        let sq = cross(e, q - b0);
-        if sp == 0.0 || sq == 0.0 {
-            *degenerate = true;
-        }
-        if sp < 0.0 {
-            if sq < 0.0 {
-                return None;
-            }
-            if sq - sp < ILL_CONDITIONED {
-                *degenerate = true;
-            }
-            t0 = t0.max(sp / (sp - sq));
-        } else if sq < 0.0 {
-            if sp - sq < ILL_CONDITIONED {
-                *degenerate = true;
-            }
-            t1 = t1.min(sp / (sp - sq));
-        }
-        if t0 >= t1 {
-            return None;
-        }
-        k = k1;
-    }
-    Some((t0, t1))
-}
-
-/// The overlap of the convex counter-clockwise polygons `a` and `b`, by Green's
-/// theorem over the parts of each boundary that lie inside the other (each edge
-/// clipped by the other polygon, Cyrus-Beck). `fa` and `fb` are the edges of `a` and
-/// `b` facing the other polygon (any index is correct; the facing ones reject far
-/// edges at the first test). `origin` is a nearby point, for accuracy.
-///
-/// A vertex exactly on the other polygon's edge line (collinear boundaries, where
-/// Green's sum would count a shared piece twice) or a nearly parallel crossing hands
-/// over to [`clip_convex`].
-pub fn overlap(a: &[Vec2], b: &[Vec2], fa: usize, fb: usize, origin: Vec2) -> Option<Overlap> {
-    let mut degenerate = false;
-    let g = overlap_green(a, b, fa, fb, origin, &mut degenerate);
-    if !degenerate {
-        return g;
-    }
-    let (mut out, mut scratch) = (ClipOutput::default(), ClipOutput::default());
-    if !clip_convex(a, b, &mut out, &mut scratch) {
-        return None;
-    }
-    let (area, centroid) = polygon_area_centroid(out.points());
-    (area > 0.0).then(|| Overlap {
-        area,
-        centroid,
-        line: out.contact_line(),
-        thickness: 0.0,
-    })
-}
-
-fn overlap_green(
-    a: &[Vec2],
-    b: &[Vec2],
-    fa: usize,
-    fb: usize,
-    origin: Vec2,
-    degenerate: &mut bool,
-) -> Option<Overlap> {
-    let mut a2 = 0.0;
-    let mut c = Vec2::zeros();
-    let mut crossings = [Vec2::zeros(); 8];
-    let mut nc = 0usize;
-    for (poly, other, start, record) in [(a, b, fb, true), (b, a, fa, false)] {
-        let n = poly.len();
-        for k in 0..n {
-            let p = poly[k];
-            let q = poly[if k + 1 == n { 0 } else { k + 1 }];
-            let Some((t0, t1)) = clip_segment_params(p, q, other, start, degenerate) else {
-                continue;
-            };
-            let d = q - p;
-            let u = p + d * t0 - origin;
-            let v = p + d * t1 - origin;
-            let w = cross(u, v);
-            a2 += w;
-            c += (u + v) * w;
-            if record {
-                if t0 > 0.0 && nc < crossings.len() {
-                    crossings[nc] = u + origin;
-                    nc += 1;
-                }
-                if t1 < 1.0 && nc < crossings.len() {
-                    crossings[nc] = v + origin;
-                    nc += 1;
-                }
-            }
-        }
-    }
-    if a2 <= 0.0 {
-        return None;
-    }
-    let line = match nc {
-        0 | 1 => None,
-        2 => Some((crossings[0], crossings[1])),
-        _ => {
-            let mut best = (0.0, crossings[0], crossings[1]);
-            for i in 0..nc {
-                for j in i + 1..nc {
-                    let d = (crossings[j] - crossings[i]).norm_squared();
-                    if d > best.0 {
-                        best = (d, crossings[i], crossings[j]);
-                    }
-                }
-            }
-            Some((best.1, best.2))
-        }
-    };
-    Some(Overlap {
-        area: a2 / 2.0,
-        centroid: origin + c / (3.0 * a2),
-        line,
-        thickness: 0.0,
-    })
-}
-
 /// The edge of the convex counter-clockwise polygon `poly` that faces the point `p`
 /// most: the one whose line has `p` farthest on its outer side.
 pub fn facing_edge(poly: &[Vec2], p: Vec2) -> usize {
@@ -481,59 +364,22 @@ mod tests {
         assert_eq!(facing_edge(&b, Vec2::new(2.2, 0.0)), 0);
     }
 
-    #[test]
-    fn green_overlap_matches_sutherland_hodgman() {
-        // Pseudo-random convex polygons (regular polygons, jittered, rotated).
-        let seed = std::cell::Cell::new(12345u64);
-        let rnd = || {
-            let x = seed
-                .get()
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            seed.set(x);
-            (x >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let poly = |cx: f64, cy: f64| -> Vec<Vec2> {
-            let n = 3 + (rnd() * 6.0) as usize;
-            let r = 0.5 + rnd();
-            let rot = rnd() * 6.3;
-            (0..n)
-                .map(|k| {
-                    let phi = rot + 2.0 * std::f64::consts::PI * k as f64 / n as f64;
-                    Vec2::new(cx + r * phi.cos(), cy + r * phi.sin())
-                })
-                .collect()
-        };
+    /// The step loop's overlap: clipping from a start edge, with the subject's
+    /// bounding circle.
+    pub(super) fn fast_overlap(a: &[Vec2], b: &[Vec2], start: usize) -> Option<Overlap> {
+        let (_, c) = polygon_area_centroid(a);
+        let r = a.iter().map(|v| (v - c).norm()).fold(0.0, f64::max);
         let (mut o, mut s) = (ClipOutput::default(), ClipOutput::default());
-        let mut hits = 0;
-        for _ in 0..500 {
-            let a = poly(0.0, 0.0);
-            let b = poly(1.5 * (rnd() - 0.5) * 2.0, 1.5 * (rnd() - 0.5) * 2.0);
-            let sh = clip_convex(&a, &b, &mut o, &mut s);
-            let fa = (rnd() * a.len() as f64) as usize;
-            let fb = (rnd() * b.len() as f64) as usize;
-            let g = overlap(&a, &b, fa, fb, a[0]);
-            if !sh {
-                assert!(g.is_none_or(|g| g.area < 1e-12));
-                continue;
-            }
-            let (area, cen) = polygon_area_centroid(o.points());
-            let g = g.unwrap();
-            hits += 1;
-            assert!(
-                (g.area - area).abs() < 1e-12 * area.max(1.0),
-                "{} {}",
-                g.area,
-                area
-            );
-            assert!((g.centroid - cen).norm() < 1e-9);
-            if let (Some((p, q)), Some((u, v))) = (o.contact_line(), g.line) {
-                let same = ((p - u).norm() < 1e-9 && (q - v).norm() < 1e-9)
-                    || ((p - v).norm() < 1e-9 && (q - u).norm() < 1e-9);
-                assert!(same, "{p:?} {q:?} vs {u:?} {v:?}");
-            }
+        if !clip_convex_from(a, c, r, b, start, &mut o, &mut s) {
+            return None;
         }
-        assert!(hits > 100, "{hits}");
+        let (area, centroid) = polygon_area_centroid(o.points());
+        (area > 0.0).then(|| Overlap {
+            area,
+            centroid,
+            line: o.contact_line(),
+            thickness: 0.0,
+        })
     }
 
     /// The overlap against an independent implementation: geo's boolean operations.
@@ -579,7 +425,7 @@ mod tests {
             }
             let inter = to_geo(&a).intersection(&to_geo(&b));
             let area_geo = inter.unsigned_area();
-            let ours = overlap(&a, &b, 0, 0, a[0]);
+            let ours = fast_overlap(&a, &b, 0);
             if area_geo < 1e-6 {
                 assert!(ours.is_none_or(|o| o.area < 1e-9));
                 continue;
@@ -640,12 +486,14 @@ mod tests {
 
 #[cfg(test)]
 mod disc_pair_tests {
+    use super::tests::fast_overlap;
     use super::*;
     use crate::sim::{Disc, Params};
 
     /// Bonded neighbours of a real disc, pressed and turned slightly (the common case
-    /// in the step loop, where the shared edges are nearly collinear): the Green
-    /// overlap agrees with Sutherland-Hodgman.
+    /// in the step loop, where the shared edges are nearly collinear): the step loop's
+    /// clip (from the facing edge, with the bounding-circle skip) agrees with the
+    /// plain clip and the area is never negative or larger than the true sliver.
     #[test]
     fn nearly_collinear_neighbours_agree_with_sutherland_hodgman() {
         let disc = Disc::build(&Params {
@@ -677,7 +525,7 @@ mod disc_pair_tests {
                             + Vec2::new(c * v.x - sn * v.y, sn * v.x + c * v.y)
                     })
                     .collect();
-                let g = overlap(&a, &bb, n % a.len(), 0, pa.center);
+                let g = fast_overlap(&a, &bb, n % bb.len());
                 let sh = if clip_convex(&a, &bb, &mut o, &mut s) {
                     polygon_area_centroid(o.points()).0
                 } else {

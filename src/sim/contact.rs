@@ -1,7 +1,10 @@
 //! Contact forces: polygon-polygon overlap (elastic normal force, normal damping,
 //! Cundall-Strack friction) and the frictionless plate (MODEL.md section 2).
 
-use super::clip::{below_plate, overlap, overlap_with_thickness};
+use super::clip::{
+    below_plate, clip_convex_from, overlap_with_thickness, polygon_area_centroid, ClipOutput,
+    Overlap,
+};
 use super::Vec2;
 
 /// Constants of the contact law, derived once from the parameters.
@@ -37,6 +40,8 @@ pub struct Body<'a> {
     pub mass: f64,
     /// Radius of the circle of equal area, cm.
     pub r_eq: f64,
+    /// Largest distance of a vertex from the centre of mass, cm.
+    pub r_bound: f64,
 }
 
 /// Force of one contact.
@@ -116,8 +121,8 @@ pub struct PairState {
 }
 
 /// Contact of polygons i and j with the history `state` of the pair (updated);
-/// `friction_on` is false for a bonded pair (the beam carries shear). Returns None
-/// when they do not overlap.
+/// `friction_on` is false for a bonded pair (the beam carries shear); `clip` holds
+/// the clipping buffers. Returns None when they do not overlap.
 #[inline]
 pub fn polygon_contact(
     law: &ContactLaw,
@@ -125,6 +130,7 @@ pub fn polygon_contact(
     b: &Body,
     state: &mut PairState,
     friction_on: bool,
+    clip: &mut (ClipOutput, ClipOutput),
 ) -> Option<ContactForce> {
     let spring = &mut state.spring;
     if separated_along(a.verts, b.verts, state.axis) {
@@ -134,7 +140,26 @@ pub fn polygon_contact(
     let ov = if law.with_energy {
         overlap_with_thickness(a.verts, b.verts)
     } else {
-        overlap(a.verts, b.verts, state.edges[0], state.edges[1], a.x)
+        let (out, scratch) = (&mut clip.0, &mut clip.1);
+        if clip_convex_from(
+            a.verts,
+            a.x,
+            a.r_bound,
+            b.verts,
+            state.edges[1],
+            out,
+            scratch,
+        ) {
+            let (area, centroid) = polygon_area_centroid(out.points());
+            (area > 0.0).then(|| Overlap {
+                area,
+                centroid,
+                line: out.contact_line(),
+                thickness: 0.0,
+            })
+        } else {
+            None
+        }
     };
     let Some(ov) = ov else {
         *spring = 0.0;
@@ -231,6 +256,7 @@ mod tests {
             omega: 0.0,
             mass: 5.0,
             r_eq: (1.0 / std::f64::consts::PI).sqrt(),
+            r_bound: 0.5f64.sqrt(),
         }
     }
 
@@ -259,7 +285,7 @@ mod tests {
         let (va, vb) = (square(xa, 1.0), square(xb, 1.0));
         let (a, b) = (body(&va, xa, Vec2::zeros()), body(&vb, xb, Vec2::zeros()));
         let mut st = state();
-        let f = polygon_contact(&law(), &a, &b, &mut st, true).unwrap();
+        let f = polygon_contact(&law(), &a, &b, &mut st, true, &mut Default::default()).unwrap();
         let expected = 1e10 * 0.01 / a.r_eq;
         assert!(
             (f.force_j.x - expected).abs() < 1e-6 * expected,
@@ -280,14 +306,14 @@ mod tests {
         let mut l = law();
         l.damping = 1e5;
         let mut st = state();
-        let f = polygon_contact(&l, &a, &b, &mut st, true).unwrap();
+        let f = polygon_contact(&l, &a, &b, &mut st, true, &mut Default::default()).unwrap();
         assert_eq!(f.force_j.x, 0.0);
         assert_eq!(f.force_j.y, 0.0);
         // Now no damping: friction opposes sliding and is capped by mu F_n.
         l.damping = 0.0;
         st.spring = 0.0;
         for _ in 0..1000 {
-            let f = polygon_contact(&l, &a, &b, &mut st, true).unwrap();
+            let f = polygon_contact(&l, &a, &b, &mut st, true, &mut Default::default()).unwrap();
             assert!(f.force_j.y <= 0.0);
             assert!(f.force_j.y.abs() <= 0.3 * f.force_j.x * (1.0 + 1e-12));
         }

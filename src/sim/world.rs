@@ -8,7 +8,7 @@
 use std::time::Instant;
 
 use super::beam::{beam_energy, beam_load, break_measure};
-use super::clip::facing_edge;
+use super::clip::{facing_edge, ClipOutput};
 use super::contact::{plate_contact, polygon_contact, Body, ContactLaw};
 use super::disc::Disc;
 use super::fragments::{fragment_table, label_fragments};
@@ -72,6 +72,7 @@ pub struct World {
     adj: Vec<(u32, u32)>,
     // Contacts.
     neighbors: NeighborList,
+    clip: Option<Box<(ClipOutput, ClipOutput)>>,
     law: ContactLaw,
     /// Beams broken so far, in order.
     pub breaks: Vec<Break>,
@@ -211,6 +212,7 @@ impl World {
             adj_start,
             adj,
             neighbors: NeighborList::new(0.1 * params.polygon_size),
+            clip: Some(Box::default()),
             law,
             breaks: Vec::new(),
             e_broken: 0.0,
@@ -280,6 +282,7 @@ impl World {
             omega: self.omega[i],
             mass: self.mass[i],
             r_eq: self.r_eq[i],
+            r_bound: self.r_bound[i],
         }
     }
 
@@ -361,6 +364,10 @@ impl World {
 
     fn contact_forces(&mut self) {
         let cross = |a: Vec2, b: Vec2| a.x * b.y - a.y * b.x;
+        // The clip buffers leave `self` for the loop (moving a Box: no allocation).
+        let Some(mut clip) = self.clip.take() else {
+            return;
+        };
         for k in 0..self.neighbors.pairs.len() {
             let pair = self.neighbors.pairs[k];
             let (i, j) = (pair.i as usize, pair.j as usize);
@@ -377,7 +384,7 @@ impl World {
             if state.edges[0] == NO_EDGE {
                 state.edges = [facing_edge(a.verts, b.x), facing_edge(b.verts, a.x)];
             }
-            let hit = polygon_contact(&self.law, &a, &b, &mut state, !bonded);
+            let hit = polygon_contact(&self.law, &a, &b, &mut state, !bonded, &mut clip);
             self.neighbors.pairs[k].state = state;
             if let Some(c) = hit {
                 let f = c.force_j;
@@ -387,6 +394,7 @@ impl World {
                 self.torque[i] -= cross(c.point - self.pos[i], f);
             }
         }
+        self.clip = Some(clip);
     }
 
     fn plate_forces(&mut self) {
@@ -464,7 +472,9 @@ impl World {
                 with_energy: true,
                 ..self.law
             };
-            if let Some(c) = polygon_contact(&law, &a, &b, &mut state, false) {
+            if let Some(c) =
+                polygon_contact(&law, &a, &b, &mut state, false, &mut Default::default())
+            {
                 e.contacts += c.energy;
             }
         }

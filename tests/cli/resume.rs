@@ -37,6 +37,8 @@ fn sigkill_at_random_moments_loses_and_duplicates_nothing() {
     let mut kills = 0;
     let mut finished = false;
     while kills < KILLS && !finished {
+        // Reaped either by `try_wait` (it finished) or by `wait` after the kill.
+        #[allow(clippy::zombie_processes)]
         let mut child = bin()
             .args(["run", spec, "--db", "r.sqlite", "--jobs", "2"])
             .current_dir(d.tmp.path())

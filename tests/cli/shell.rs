@@ -32,9 +32,7 @@ fn readme_queries() -> Vec<String> {
 #[test]
 fn stock_sqlite3_shell_runs_the_readme_queries() {
     let Ok(version) = Command::new("sqlite3").arg("--version").output() else {
-        panic!(
-            "the sqlite3 shell is not installed (apt-get install sqlite3; .ci/run installs it)"
-        );
+        panic!("the sqlite3 shell is not installed (apt-get install sqlite3; .ci/run installs it)");
     };
     eprintln!(
         "sqlite3 {}",
