@@ -129,6 +129,34 @@ mod tests {
     }
 
     #[test]
+    fn real_job_keys_in_exactly_one_shard_for_n_1_to_8() {
+        // The keys of an actual campaign (hex blake3), not synthetic strings.
+        let text = "name = \"p\"\n[sweep]\nradius = [3, 4]\nv0 = [100, 200, 300]\ntheta = [45, 90]\nseeds = 5\n";
+        let spec = crate::campaign::Spec::parse(text, std::path::Path::new("p.toml")).unwrap();
+        let c = crate::campaign::Campaign::new("p.toml".into(), spec).unwrap();
+        assert_eq!(c.jobs.len(), 60);
+        for n in 1u32..=8 {
+            let mut union: Vec<&str> = Vec::new();
+            for k in 1..=n {
+                let shard = Shard { index: k, count: n };
+                union.extend(
+                    c.jobs
+                        .iter()
+                        .filter(|j| shard.contains(&j.key))
+                        .map(|j| j.key.as_str()),
+                );
+            }
+            let mut all: Vec<&str> = c.jobs.iter().map(|j| j.key.as_str()).collect();
+            union.sort_unstable();
+            all.sort_unstable();
+            assert_eq!(
+                union, all,
+                "N = {n}: the shards' union is every key, each once"
+            );
+        }
+    }
+
+    #[test]
     fn display_round_trips() {
         for s in ["1/1", "2/8", "17/20"] {
             assert_eq!(s.parse::<Shard>().unwrap().to_string(), s);
@@ -150,7 +178,7 @@ mod tests {
     #[test]
     fn every_key_in_exactly_one_shard_and_balanced() {
         let keys: Vec<String> = (0..4000).map(|i| format!("key-{i}")).collect();
-        for n in [1u32, 2, 3, 8] {
+        for n in 1u32..=8 {
             let mut sizes = vec![0usize; n as usize];
             for key in &keys {
                 let hits: Vec<u32> = (1..=n)

@@ -4,6 +4,7 @@
 
 pub mod db;
 pub mod jobs;
+pub mod merge;
 pub mod results;
 
 pub use db::{schema_version, Store, StoreError, SCHEMA_VERSION};
