@@ -1,10 +1,56 @@
-//! `shatter merge` (being built).
+//! `shatter merge SHARD.sqlite... --into FILE`: folds shard databases (from
+//! `shatter run --shard K/N`, e.g. the tasks of `shatter slurm`) into one, by job key.
+//! Idempotent: merging a shard again changes nothing. Each shard is one transaction;
+//! a refused shard (another schema or model version) stops the merge with its name,
+//! after the shards before it were merged.
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+
+use crate::store::merge::ShardMerge;
+use crate::store::Store;
 
 /// Arguments of `shatter merge`.
 #[derive(Debug, clap::Args)]
-pub struct Args {}
+pub struct Args {
+    /// The shard databases.
+    #[arg(required = true, value_name = "SHARD.sqlite")]
+    pub shards: Vec<PathBuf>,
+    /// The database to merge into (created if missing).
+    #[arg(long, value_name = "FILE")]
+    pub into: PathBuf,
+}
 
 /// Runs `shatter merge`.
-pub fn run(_args: Args) -> anyhow::Result<()> {
-    anyhow::bail!("`shatter merge` is not built yet")
+pub fn run(args: Args) -> anyhow::Result<()> {
+    let into = args.into.display().to_string();
+    let mut store = Store::open(&args.into).with_context(|| format!("opening {into}"))?;
+    let mut total = ShardMerge::default();
+    for shard in &args.shards {
+        let m = store.merge_shard(shard)?;
+        println!("{}: {}", shard.display(), describe(&m));
+        total.add(&m);
+    }
+    println!(
+        "merged {} shard(s) into {into}: {}",
+        args.shards.len(),
+        describe(&total)
+    );
+    Ok(())
+}
+
+/// One line of counts.
+fn describe(m: &ShardMerge) -> String {
+    let mut s = format!(
+        "{} done job(s) added, {} already present, {} skipped (not done in the shard)",
+        m.done_added, m.already_present, m.skipped
+    );
+    if m.registered > 0 {
+        s.push_str(&format!(", {} of them registered as new", m.registered));
+    }
+    if m.campaigns_added > 0 {
+        s.push_str(&format!("; {} campaign(s) added", m.campaigns_added));
+    }
+    s
 }

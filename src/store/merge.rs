@@ -1,7 +1,9 @@
 //! Folding shard databases into a target by job key (`shatter merge`, DESIGN.md
-//! "Scale-out"). Each shard is attached (`ATTACH DATABASE`, read-only) and copied with
+//! "Scale-out"). Each shard is attached (`ATTACH DATABASE`) and copied with
 //! `INSERT ... SELECT` in one `BEGIN IMMEDIATE` transaction, so a merge interrupted at
-//! any moment leaves every shard either fully merged or not at all.
+//! any moment leaves every shard either fully merged or not at all. Nothing is
+//! written to a shard; it is attached read-write only so that SQLite recovers the WAL
+//! of a killed writer and removes the `-wal` and `-shm` files when it is detached.
 //!
 //! The rules, per job key:
 //! - done in the shard, not done in the target: the job row (with its provenance:
@@ -138,7 +140,7 @@ impl Store {
         self.conn
             .execute(
                 &format!("ATTACH DATABASE ?1 AS {SHARD}"),
-                [read_only_uri(shard)],
+                [shard_uri(shard)],
             )
             .map_err(sql)?;
         let result = self.merge_attached(&name);
@@ -374,8 +376,9 @@ fn columns(tx: &Transaction, table: &str) -> Result<String, rusqlite::Error> {
     Ok(names.join(", "))
 }
 
-/// A `file:` URI opening `path` read-only (`%`, `?` and `#` escaped).
-fn read_only_uri(path: &Path) -> String {
+/// A `file:` URI opening the existing `path` without creating it (`%`, `?` and `#`
+/// escaped).
+fn shard_uri(path: &Path) -> String {
     let abs = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
     let mut uri = String::from("file:");
     for ch in abs.to_string_lossy().chars() {
@@ -386,7 +389,7 @@ fn read_only_uri(path: &Path) -> String {
             c => uri.push(c),
         }
     }
-    uri.push_str("?mode=ro");
+    uri.push_str("?mode=rw");
     uri
 }
 

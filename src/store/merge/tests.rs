@@ -443,6 +443,6 @@ fn campaign_conflict_missing_file_and_self_merge_are_refused() {
 
 #[test]
 fn uri_escapes_what_sqlite_would_parse() {
-    let uri = read_only_uri(Path::new("/a b/x%y?z#w.sqlite"));
-    assert_eq!(uri, "file:/a b/x%25y%3fz%23w.sqlite?mode=ro");
+    let uri = shard_uri(Path::new("/a b/x%y?z#w.sqlite"));
+    assert_eq!(uri, "file:/a b/x%25y%3fz%23w.sqlite?mode=rw");
 }
