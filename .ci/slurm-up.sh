@@ -53,7 +53,7 @@ install -d -m 0755 "$STATE_DIR" /etc/slurm /run/slurm /var/log/slurm \
 
 host=$(hostname -s)
 # slurmd -C prints e.g. "NodeName=vm CPUs=2 Boards=1 ... RealMemory=7937".
-hw=$(slurmd -C | head -n 1)
+hw=$(slurmd -C | sed -n 1p)
 field() { printf '%s\n' "$hw" | tr ' ' '\n' | sed -n "s/^$1=//p"; }
 cpus=$(field CPUs)
 mem=$(field RealMemory)

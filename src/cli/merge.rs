@@ -8,7 +8,7 @@ use std::path::PathBuf;
 
 use anyhow::Context;
 
-use crate::store::merge::ShardMerge;
+use crate::store::merge::{MergeError, ShardMerge};
 use crate::store::Store;
 
 /// Arguments of `shatter merge`.
@@ -24,6 +24,10 @@ pub struct Args {
 
 /// Runs `shatter merge`.
 pub fn run(args: Args) -> anyhow::Result<()> {
+    // Before creating the target: a mistyped shard name should leave nothing behind.
+    if let Some(missing) = args.shards.iter().find(|p| !p.is_file()) {
+        return Err(MergeError::Missing(missing.display().to_string()).into());
+    }
     let into = args.into.display().to_string();
     let mut store = Store::open(&args.into).with_context(|| format!("opening {into}"))?;
     let mut total = ShardMerge::default();

@@ -75,6 +75,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         std::path::absolute(p).with_context(|| format!("{what} {}: resolving", p.display()))
     };
     let db = absolute(&args.db, "--db")?;
+    if let Some(parent) = db.parent().filter(|p| !p.is_dir()) {
+        bail!(
+            "--db {}: directory {} does not exist (the merge would fail after the run)",
+            db.display(),
+            parent.display()
+        );
+    }
     if db.exists() {
         // A name taken by another model would make the merge fail after the whole run.
         let mut store = Store::open_read_only(&db)?;
