@@ -27,12 +27,12 @@ pub const MAX_JOBS: usize = 1_000_000;
 #[derive(Debug, Error)]
 pub enum SpecError {
     /// The file could not be read.
-    #[error("{file}: cannot read the spec: {source}")]
+    #[error("{file}: cannot read the spec: {cause}")]
     Read {
         /// The spec file.
         file: String,
-        /// The I/O error.
-        source: std::io::Error,
+        /// The I/O error (in the message, not a separate cause: printed once).
+        cause: std::io::Error,
     },
     /// The file is not valid TOML or JSON.
     #[error("{file}: {message}")]
@@ -96,9 +96,9 @@ impl Spec {
     /// Reads and checks the spec in `path` (JSON if it ends in `.json`, else TOML).
     pub fn load(path: &Path) -> Result<Spec, SpecError> {
         let file = path.display().to_string();
-        let text = std::fs::read_to_string(path).map_err(|source| SpecError::Read {
+        let text = std::fs::read_to_string(path).map_err(|cause| SpecError::Read {
             file: file.clone(),
-            source,
+            cause,
         })?;
         Spec::parse(&text, path)
     }
