@@ -244,9 +244,6 @@ pub fn overlap_with_thickness(a: &[Vec2], b: &[Vec2]) -> Option<Overlap> {
     })
 }
 
-/// Clips segment `p`-`q` to the convex counter-clockwise polygon `poly`, testing its
-/// edges from `start` on (the edge most likely to reject first). Returns the
-/// parameter interval (t0, t1) inside, if any.
 /// The edge of the convex counter-clockwise polygon `poly` that faces the point `p`
 /// most: the one whose line has `p` farthest on its outer side.
 pub fn facing_edge(poly: &[Vec2], p: Vec2) -> usize {

@@ -115,9 +115,9 @@ pub struct PairState {
     /// Last known separating direction or contact normal, from i towards j: tested
     /// first, a cheap exact rejection.
     pub axis: Vec2,
-    /// The edges of i and of j facing the other polygon (where the overlap
-    /// computation starts; any value is correct).
-    pub edges: [usize; 2],
+    /// The edge of j facing i, where the clip starts (any value is correct; the
+    /// facing one cuts most away first).
+    pub edge: usize,
 }
 
 /// Contact of polygons i and j with the history `state` of the pair (updated);
@@ -141,15 +141,7 @@ pub fn polygon_contact(
         overlap_with_thickness(a.verts, b.verts)
     } else {
         let (out, scratch) = (&mut clip.0, &mut clip.1);
-        if clip_convex_from(
-            a.verts,
-            a.x,
-            a.r_bound,
-            b.verts,
-            state.edges[1],
-            out,
-            scratch,
-        ) {
+        if clip_convex_from(a.verts, a.x, a.r_bound, b.verts, state.edge, out, scratch) {
             let (area, centroid) = polygon_area_centroid(out.points());
             (area > 0.0).then(|| Overlap {
                 area,
@@ -264,7 +256,7 @@ mod tests {
         PairState {
             spring: 0.0,
             axis: Vec2::new(-1.0, 0.0),
-            edges: [0, 0],
+            edge: 0,
         }
     }
 

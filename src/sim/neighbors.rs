@@ -20,7 +20,7 @@ pub struct Pair {
     pub j: u32,
     /// The beam joining them, or [`NO_BEAM`].
     pub beam: u32,
-    /// Contact history; its facing edges are [`NO_EDGE`] until known (reset at every
+    /// Contact history; its facing edge is [`NO_EDGE`] until known (reset at every
     /// rebuild, since the polygons may have turned).
     pub state: PairState,
 }
@@ -148,7 +148,7 @@ impl NeighborList {
                     state: PairState {
                         spring: 0.0,
                         axis: d / d.norm(),
-                        edges: [NO_EDGE; 2],
+                        edge: NO_EDGE,
                     },
                 });
             }

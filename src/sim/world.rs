@@ -381,8 +381,8 @@ impl World {
             }
             let bonded = pair.beam != NO_BEAM && !self.broken[pair.beam as usize];
             let (a, b) = (self.body(i), self.body(j));
-            if state.edges[0] == NO_EDGE {
-                state.edges = [facing_edge(a.verts, b.x), facing_edge(b.verts, a.x)];
+            if state.edge == NO_EDGE {
+                state.edge = facing_edge(b.verts, a.x);
             }
             let hit = polygon_contact(&self.law, &a, &b, &mut state, !bonded, &mut clip);
             self.neighbors.pairs[k].state = state;
@@ -465,7 +465,7 @@ impl World {
             let pair = self.neighbors.pairs[k];
             let (a, b) = (self.body(pair.i as usize), self.body(pair.j as usize));
             let mut state = pair.state;
-            state.edges = [0, 0];
+            state.edge = 0;
             let law = ContactLaw {
                 damping: 0.0,
                 friction: 0.0,
