@@ -256,7 +256,8 @@ fn report_of_a_tiny_campaign_has_every_file_and_key() {
     assert!(md.starts_with("# Report: tiny"), "{md}");
     assert!(md.contains("84 finished runs of 84 jobs"), "{md}");
     assert!(md.contains("Every job of the campaign is done."));
-    assert!(md.contains("code version `") && md.contains("model version 1"));
+    let model = format!("model version {}", shatter::sim::MODEL_VERSION);
+    assert!(md.contains("code version `") && md.contains(&model), "{md}");
     let figures: Vec<&str> = md
         .lines()
         .filter_map(|l| l.strip_prefix("!["))

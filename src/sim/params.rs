@@ -11,7 +11,7 @@ use super::SimError;
 
 /// Version of the model: bumped whenever a change alters the results of a job, so that
 /// results of older models get other job keys and are never mixed in.
-pub const MODEL_VERSION: u32 = 1;
+pub const MODEL_VERSION: u32 = 2;
 
 /// Time-integration scheme.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -81,7 +81,7 @@ pub struct Params {
     pub dt: f64,
     /// Safety factor of the automatic time step: dt = dt_factor / omega_max, with
     /// omega_max the largest polygon frequency sqrt(k / m) (k: the sum of the
-    /// stiffnesses acting on it) or its rotational analogue (default: 0.15; Gear's
+    /// stiffnesses acting on it) or its rotational analogue (default: 0.3; Gear's
     /// corrector is stable to about 0.45).
     pub dt_factor: f64,
     /// Accept a `dt` above the stability bound (default: false).
@@ -121,7 +121,7 @@ impl Default for Params {
             beam_damping: 0.0,
             integrator: Integrator::Gear,
             dt: 0.0,
-            dt_factor: 0.15,
+            dt_factor: 0.3,
             force: false,
             quiet_window: 0.0,
             max_time: 0.0,

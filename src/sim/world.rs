@@ -89,7 +89,7 @@ pub struct World {
 /// shear and contact stiffnesses of its beams and neighbours, plus the plate
 /// stiffness `E_p 2 r_bound / r_eq`) and `sqrt(k_rot / J)` (k_rot: the bending
 /// stiffnesses `4 E_b I / l0` of its beams). Gear's corrector is stable up to
-/// omega dt ~ 0.45; the default factor 0.15 stays well inside.
+/// omega dt ~ 0.45; the default factor 0.3 stays inside.
 pub fn stable_dt(disc: &Disc, p: &Params) -> f64 {
     let n = disc.polygons.len();
     let mut k = vec![0.0; n];
