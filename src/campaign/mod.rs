@@ -1,15 +1,17 @@
 //! Campaigns: a spec file (TOML, or JSON by extension) is parsed and validated
 //! ([`spec`], with the value grammar in `check`), expanded into fully resolved jobs
 //! ([`expand`]), each identified by a stable key ([`key`]); [`partition`] splits the
-//! jobs into shards by key.
+//! jobs into shards by key; [`order`] sets the order of dispatch.
 
 mod check;
 pub mod expand;
 pub mod key;
+pub mod order;
 pub mod partition;
 pub mod spec;
 
 pub use expand::{load, Campaign, Job};
 pub use key::job_key;
+pub use order::{dispatch_order, first_seeds};
 pub use partition::{Shard, ShardParseError};
 pub use spec::{Spec, SpecError, Sweep, Velocity};

@@ -26,6 +26,10 @@ pub struct Args {
     /// Run only shard K of N (1 <= K <= N), a partition by job key.
     #[arg(long, value_name = "K/N")]
     pub shard: Option<Shard>,
+    /// Run only the jobs of the spec's first N seeds (the others stay pending for a
+    /// later run); jobs go out seed by seed anyway, costliest first within a seed.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    pub seeds: Option<u32>,
     /// Re-run the campaign's failed jobs too.
     #[arg(long)]
     pub retry_failed: bool,
@@ -45,11 +49,15 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .reclaim_stale(&me)
         .with_context(|| format!("{db}: reclaiming stale jobs"))?;
     let shard = args.shard.unwrap_or(Shard::ALL);
-    let jobs: Vec<_> = campaign
-        .jobs
-        .iter()
+    let seeds = &campaign.spec.sweep.seeds;
+    let chosen = campaign::first_seeds(
+        &campaign.jobs,
+        seeds,
+        args.seeds.map_or(seeds.len(), |n| n as usize),
+    );
+    let jobs: Vec<_> = campaign::dispatch_order(&chosen, seeds)
+        .into_iter()
         .filter(|j| shard.contains(&j.key))
-        .cloned()
         .collect();
     let keys: Vec<String> = jobs.iter().map(|j| j.key.clone()).collect();
     let retried = if args.retry_failed {
@@ -67,14 +75,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         count(JobState::Failed),
     );
     let name = &campaign.spec.name;
-    let shard_note = if shard.count > 1 {
+    let mut subset = Vec::new();
+    if let Some(n) = args.seeds.filter(|&n| (n as usize) < seeds.len()) {
+        subset.push(format!("first {n} of {} seeds", seeds.len()));
+    }
+    if shard.count > 1 {
+        subset.push(format!("shard {shard}"));
+    }
+    let shard_note = if subset.is_empty() {
+        String::new()
+    } else {
         format!(
-            " (shard {shard}: {} of {})",
+            " ({}: {} of {})",
+            subset.join(", "),
             jobs.len(),
             campaign.jobs.len()
         )
-    } else {
-        String::new()
     };
     println!(
         "campaign {name}: {} jobs{shard_note}, {new} new; {done} done, {pending} to run, {failed} failed{}",

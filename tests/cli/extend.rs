@@ -54,3 +54,35 @@ fn more_seeds_run_only_the_new_jobs() {
     let out = d.ok(&["run", "other.toml", "--db", "e.sqlite"]);
     assert!(out.contains("3 jobs, 0 new; 3 done, 0 to run"), "{out}");
 }
+
+#[test]
+fn seeds_option_runs_the_first_seeds_and_leaves_the_rest_pending() {
+    let d = Dir::new();
+    d.write("s.toml", &tiny_spec("subset", &[200.0, 400.0], 3));
+    let out = d.ok(&["run", "s.toml", "--db", "s.sqlite", "--seeds", "1"]);
+    assert!(
+        out.contains("2 jobs (first 1 of 3 seeds: 2 of 6), 6 new; 0 done, 2 to run"),
+        "{out}"
+    );
+    assert!(out.contains("2 done, 0 failed"), "{out}");
+    let c = db(&d.path("s.sqlite"));
+    assert_eq!(
+        int(
+            &c,
+            "SELECT count(*) FROM jobs WHERE status = 'done' AND seed = 1"
+        ),
+        2
+    );
+    assert_eq!(
+        int(&c, "SELECT count(*) FROM jobs WHERE status = 'pending'"),
+        4
+    );
+    let out = d.ok(&["run", "s.toml", "--db", "s.sqlite", "--seeds", "9"]);
+    assert!(out.contains("6 jobs, 0 new; 2 done, 4 to run"), "{out}");
+    assert_eq!(int(&c, "SELECT count(*) FROM runs"), 6);
+    check_consistent(&d.path("s.sqlite"));
+    let bad = d.run(&["run", "s.toml", "--db", "s.sqlite", "--seeds", "0"]);
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(err.contains("--seeds"), "{err}");
+}
