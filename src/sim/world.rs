@@ -254,7 +254,23 @@ impl World {
         self.update_kinematics();
     }
 
-    /// Copies positions, velocities and world vertices out of the integrator state.
+    /// Copies positions and velocities out of the integrator state, leaving the
+    /// rotations and world vertices stale: what the end of a step needs (the
+    /// observables read positions and velocities; the next step's forces start from
+    /// its own [`World::update_kinematics`]).
+    fn update_velocities(&mut self) {
+        let inv_dt = 1.0 / self.dt;
+        for i in 0..self.len() {
+            let (x, y, p) = (&self.gx[i], &self.gy[i], &self.gp[i]);
+            self.pos[i] = Vec2::new(x[0], y[0]);
+            self.vel[i] = Vec2::new(x[1] * inv_dt, y[1] * inv_dt);
+            self.psi[i] = p[0];
+            self.omega[i] = p[1] * inv_dt;
+        }
+    }
+
+    /// Copies positions, velocities, rotations and world vertices out of the
+    /// integrator state.
     fn update_kinematics(&mut self) {
         let inv_dt = 1.0 / self.dt;
         for i in 0..self.len() {
@@ -274,6 +290,7 @@ impl World {
         }
     }
 
+    #[inline(always)]
     fn body(&self, i: usize) -> Body<'_> {
         Body {
             verts: &self.verts[self.vstart[i] as usize..self.vstart[i + 1] as usize],
@@ -323,7 +340,7 @@ impl World {
         }
         self.step += 1;
         self.t = self.step as f64 * self.dt;
-        self.update_kinematics();
+        self.update_velocities();
     }
 
     fn beam_forces(&mut self) {
@@ -447,6 +464,7 @@ impl World {
 
     /// All energies of the current state (not used in the step loop).
     pub fn energies(&mut self) -> Energies {
+        self.update_kinematics();
         let eb = self.params.beam_modulus;
         let mut e = Energies {
             kinetic: self.kinetic_energy(),
