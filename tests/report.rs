@@ -1,7 +1,8 @@
 //! Integration tests of `shatter report`: a tiny campaign is run with `shatter run`
 //! in a temp dir, then reported; the report's files must exist and parse, `fits.json`
-//! must carry every documented key (a `null` only with a note), a partly run campaign
-//! must say what is missing, and an unknown campaign must fail with one line.
+//! must carry every documented key (a `null` only with a note; the v_n collapse and the
+//! plate timing included), a partly run campaign must say what is missing, and an
+//! unknown campaign must fail with one line.
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -220,6 +221,66 @@ fn report_of_a_tiny_campaign_has_every_file_and_key() {
     for k in ["alpha", "beta", "lambda1", "gamma", "lambda2"] {
         has_keys(vs, &[k, &format!("{k}_err")], "velocity_scaling");
     }
+    // The collapse onto v_n: both radii have theta = 90 and 60.
+    let vc = fits["vn_collapse"].as_array().expect("vn_collapse");
+    assert_eq!(vc.len(), 2 * 5, "2 radii x 5 observables");
+    for c in vc {
+        has_keys(
+            c,
+            &[
+                "radius",
+                "observable",
+                "angles",
+                "points_vn",
+                "points_v0",
+                "spread_vn",
+                "spread_v0",
+                "ratio",
+                "noise",
+            ],
+            "vn_collapse",
+        );
+        assert_eq!(c["angles"], serde_json::json!([90.0, 60.0]), "{c}");
+        for field in ["spread_vn", "spread_v0", "noise"] {
+            explained(c, field, &notes, "collapse onto v_n");
+        }
+    }
+    // Plate timing at every grid point, from the stored series.
+    let pt = fits["plate_timing"].as_array().expect("plate_timing");
+    assert_eq!(pt.len(), 2 * 2 * 7, "one entry per grid point");
+    for p in pt {
+        has_keys(
+            p,
+            &[
+                "radius",
+                "theta",
+                "v0",
+                "vn",
+                "runs",
+                "t_fmax_ms",
+                "t_fmax_ms_err",
+                "t_ekmin_ms",
+                "t_ekmin_ms_err",
+                "dt_ms",
+                "dt_ms_err",
+                "f_max",
+                "f_max_err",
+                "ek_min_over_e0",
+                "contact_ms",
+                "contact_ms_err",
+            ],
+            "plate_timing",
+        );
+        assert_eq!(p["runs"], 3, "{p}");
+        for k in ["t_fmax_ms", "t_ekmin_ms", "dt_ms", "f_max", "contact_ms"] {
+            assert!(p[k].is_f64(), "{k} in {p}");
+        }
+        let ek = p["ek_min_over_e0"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&ek), "{p}");
+        assert!(p["contact_ms"].as_f64().unwrap() >= 0.0, "{p}");
+    }
+    println!("plate timing, first point: {}", pt[0]);
+    println!("vn collapse, first entry: {}", vc[0]);
     let located = crit.iter().filter(|c| !c["v0_c"].is_null()).count();
     println!(
         "{located} of {} critical points located, {} tau entries, {} notes",
@@ -246,9 +307,18 @@ fn report_of_a_tiny_campaign_has_every_file_and_key() {
         "damage_fit",
         "tau",
         "velocity_scaling",
+        "vn_collapse",
+        "plate_timing",
     ] {
         parse_csv(&out.join(format!("{name}.csv")));
     }
+    assert_eq!(parse_csv(&out.join("vn_collapse.csv")).1.len(), 10);
+    let (header, rows) = parse_csv(&out.join("plate_timing.csv"));
+    assert_eq!(rows.len(), 28);
+    assert!(
+        header.contains(&"t_Ekmin - t_Fmax_err (ms)".to_string()),
+        "{header:?}"
+    );
     assert_eq!(parse_csv(&out.join("missing.csv")).1.len(), 0);
 
     // report.md and every figure it shows.
@@ -256,6 +326,9 @@ fn report_of_a_tiny_campaign_has_every_file_and_key() {
     assert!(md.starts_with("# Report: tiny"), "{md}");
     assert!(md.contains("84 finished runs of 84 jobs"), "{md}");
     assert!(md.contains("Every job of the campaign is done."));
+    assert!(md.contains("## Collapse onto v_n\n"), "{md}");
+    assert!(md.contains("## Plate force and kinetic energy\n"), "{md}");
+    assert!(md.contains("CSV: `vn_collapse.csv`") && md.contains("CSV: `plate_timing.csv`"));
     let model = format!("model version {}", shatter::sim::MODEL_VERSION);
     assert!(md.contains("code version `") && md.contains(&model), "{md}");
     let figures: Vec<&str> = md

@@ -42,6 +42,15 @@ pub enum AnalysisError {
         /// Why the problem is degenerate.
         reason: String,
     },
+    /// The estimate is not defined for this input (the curves do not overlap, the
+    /// observable is constant, standard errors are missing).
+    #[error("{what}: {reason}")]
+    Undefined {
+        /// The estimator or the quantity being estimated.
+        what: &'static str,
+        /// Why it is not defined.
+        reason: String,
+    },
     /// An option out of its range.
     #[error("invalid option {name}: {reason}")]
     InvalidOption {

@@ -12,7 +12,8 @@ use super::figures::{choose, crack_figures, observable_figures, series_figures, 
 use super::fits::{fit_all, to_json, FitOptions, GroupFits};
 use super::markdown::{render, ReportParts};
 use super::tables::{
-    critical_table, log_fit_table, missing_table, points_table, scaling_table, tau_table,
+    critical_table, log_fit_table, missing_table, plate_timing_table, points_table, scaling_table,
+    tau_table, vn_collapse_table,
 };
 
 /// What a written report holds.
@@ -66,7 +67,19 @@ pub fn write_report(
     let damage = log_fit_table("damage_fit", "d", &fits, |g: &GroupFits| &g.damage);
     let tau = tau_table(&fits);
     let scaling = scaling_table(&fits);
-    let tables = [&points, &missing, &critical, &nf, &damage, &tau, &scaling];
+    let vn_collapse = vn_collapse_table(&fits);
+    let plate_timing = plate_timing_table(&fits);
+    let tables = [
+        &points,
+        &missing,
+        &critical,
+        &nf,
+        &damage,
+        &tau,
+        &scaling,
+        &vn_collapse,
+        &plate_timing,
+    ];
     for t in tables {
         write_file(&dir.join(format!("{}.csv", t.name)), &t.to_csv())?;
     }
@@ -95,6 +108,8 @@ pub fn write_report(
         damage: &damage,
         tau: &tau,
         scaling: &scaling,
+        vn_collapse: &vn_collapse,
+        plate_timing: &plate_timing,
         figures: &set.made,
         missing_figures: &set.missing,
         db,

@@ -3,8 +3,10 @@
 //! are aggregated in SQL (two passes in one statement: the group means, then the sum
 //! of squared deviations from them, which stays accurate where a sum of squares would
 //! cancel). The per-run rows and fragments that the estimators need are read in one
-//! query each; time series, broken beams and parameters only for the few jobs that
-//! are drawn.
+//! query each; of the time series of every run only what the plate-timing table needs
+//! (the kinetic-energy minimum and the contact interval, aggregated per run in SQL);
+//! whole time series, broken beams and parameters only for the few jobs that are
+//! drawn.
 
 use std::collections::HashMap;
 
@@ -57,6 +59,10 @@ pub struct RunRow {
     pub e0: f64,
     /// Specific energy E0/m_tot (erg/g).
     pub specific_energy: f64,
+    /// Plate force peak (dyn per cm of thickness).
+    pub plate_force_max: f64,
+    /// Time of the plate force peak (s).
+    pub t_plate_force_max: f64,
 }
 
 impl RunRow {
@@ -157,6 +163,31 @@ pub struct RunFragments {
     pub vy: Vec<f64>,
 }
 
+/// What the plate-timing table needs of one run's time series.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SeriesSummary {
+    /// Samples stored.
+    pub samples: usize,
+    /// Time of the first sample (s).
+    pub t_first: f64,
+    /// Time of the last sample (s).
+    pub t_last: f64,
+    /// Smallest kinetic energy of the samples (erg).
+    pub e_kinetic_min: f64,
+    /// Time of the (first) sample with the smallest kinetic energy (s).
+    pub t_e_kinetic_min: f64,
+    /// Times of the first and the last sample with a positive plate force (s); `None`
+    /// when no sample has one.
+    pub contact: Option<(f64, f64)>,
+}
+
+impl SeriesSummary {
+    /// Mean interval between samples (s); `None` for fewer than two samples.
+    pub fn sample_interval(&self) -> Option<f64> {
+        (self.samples > 1).then(|| (self.t_last - self.t_first) / (self.samples - 1) as f64)
+    }
+}
+
 /// Everything the report needs of one campaign.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CampaignData {
@@ -166,6 +197,8 @@ pub struct CampaignData {
     pub runs: Vec<RunRow>,
     /// Fragments of each run (parallel to `runs`).
     pub fragments: Vec<RunFragments>,
+    /// Time-series summary of each run (parallel to `runs`; `None`: no series stored).
+    pub series: Vec<Option<SeriesSummary>>,
     /// Seed averages per grid point with at least one finished run, ordered.
     pub points: Vec<PointStats>,
     /// Job counts per grid point (every point of the campaign), ordered.
@@ -198,12 +231,14 @@ pub fn load(conn: &Connection, name: &str, db: &str) -> Result<CampaignData> {
     }
     let runs = load_runs(conn, name)?;
     let fragments = load_fragments(conn, name, &runs)?;
+    let series = load_series_summaries(conn, name, &runs)?;
     let points = load_points(conn, name)?;
     let versions = load_versions(conn, name)?;
     Ok(CampaignData {
         info,
         runs,
         fragments,
+        series,
         points,
         grid,
         versions,
@@ -269,7 +304,8 @@ fn load_grid(conn: &Connection, name: &str) -> Result<Vec<GridStatus>> {
 fn load_runs(conn: &Connection, name: &str) -> Result<Vec<RunRow>> {
     let mut stmt = conn.prepare(
         "SELECT key, radius, theta, v0, vn, seed, n_polygons, m_total, m_max, m_2nd,
-                m_avg, n_fragments, damage_ratio, e0, specific_energy
+                m_avg, n_fragments, damage_ratio, e0, specific_energy, plate_force_max,
+                t_plate_force_max
          FROM campaign_points WHERE campaign = ?1
          ORDER BY radius, theta DESC, v0, seed",
     )?;
@@ -291,6 +327,8 @@ fn load_runs(conn: &Connection, name: &str) -> Result<Vec<RunRow>> {
                 damage_ratio: r.get(12)?,
                 e0: r.get(13)?,
                 specific_energy: r.get(14)?,
+                plate_force_max: r.get(15)?,
+                t_plate_force_max: r.get(16)?,
             })
         })?
         .collect::<rusqlite::Result<Vec<_>>>()?;
@@ -328,6 +366,51 @@ fn load_fragments(conn: &Connection, name: &str, runs: &[RunRow]) -> Result<Vec<
             f.vx.push(r.get(2)?);
             f.vy.push(r.get(3)?);
         }
+    }
+    Ok(out)
+}
+
+/// One grouped query over the campaign's series: per run the sample count and time
+/// span, the smallest kinetic energy and the earliest time it is reached, and the first
+/// and last time with a positive plate force.
+fn load_series_summaries(
+    conn: &Connection,
+    name: &str,
+    runs: &[RunRow],
+) -> Result<Vec<Option<SeriesSummary>>> {
+    let index: HashMap<&str, usize> = runs
+        .iter()
+        .enumerate()
+        .map(|(i, r)| (r.key.as_str(), i))
+        .collect();
+    let mut out = vec![None; runs.len()];
+    let mut stmt = conn.prepare(
+        "WITH s AS (SELECT s.key, s.t, s.plate_force, s.e_kinetic
+                    FROM campaign_jobs cj JOIN series s ON s.key = cj.key
+                    WHERE cj.campaign = ?1),
+              a AS (SELECT key, COUNT(*) AS n, MIN(t) AS t0, MAX(t) AS t1,
+                           MIN(e_kinetic) AS ek,
+                           MIN(CASE WHEN plate_force > 0 THEN t END) AS c0,
+                           MAX(CASE WHEN plate_force > 0 THEN t END) AS c1
+                    FROM s GROUP BY key)
+         SELECT a.key, a.n, a.t0, a.t1, a.ek, MIN(s.t), a.c0, a.c1
+         FROM a JOIN s ON s.key = a.key AND s.e_kinetic = a.ek
+         GROUP BY a.key",
+    )?;
+    let mut rows = stmt.query([name])?;
+    while let Some(r) = rows.next()? {
+        let key = r.get_ref(0)?.as_str().map_err(rusqlite::Error::from)?;
+        let Some(&i) = index.get(key) else { continue };
+        let c0: Option<f64> = r.get(6)?;
+        let c1: Option<f64> = r.get(7)?;
+        out[i] = Some(SeriesSummary {
+            samples: r.get::<_, i64>(1)? as usize,
+            t_first: r.get(2)?,
+            t_last: r.get(3)?,
+            e_kinetic_min: r.get(4)?,
+            t_e_kinetic_min: r.get(5)?,
+            contact: c0.zip(c1),
+        });
     }
     Ok(out)
 }
@@ -506,6 +589,25 @@ pub(crate) mod testdb {
         pub fragments: Vec<(f64, f64, f64)>,
     }
 
+    /// Sets the plate-force peak time of run `key` to `t_fmax` (s) and stores its time
+    /// series `rows`: (t in s, plate force, kinetic energy).
+    pub fn add_series(conn: &Connection, key: &str, t_fmax: f64, rows: &[(f64, f64, f64)]) {
+        let n = conn
+            .execute(
+                "UPDATE runs SET t_plate_force_max = ?2 WHERE key = ?1",
+                params![key, t_fmax],
+            )
+            .unwrap();
+        assert_eq!(n, 1, "no run {key}");
+        for (k, (t, f, ek)) in rows.iter().enumerate() {
+            conn.execute(
+                "INSERT INTO series VALUES (?1, ?2, ?3, ?4, ?5, 0)",
+                params![key, k as i64, t, f, ek],
+            )
+            .unwrap();
+        }
+    }
+
     /// A fresh in-memory database with the schema.
     pub fn empty() -> Connection {
         let conn = Connection::open_in_memory().unwrap();
@@ -654,6 +756,38 @@ mod tests {
             e.contains("no finished runs") && e.contains("1 pending"),
             "{e}"
         );
+    }
+
+    #[test]
+    fn series_are_summarised_per_run() {
+        let conn = empty();
+        let runs = [run(100.0, 1, 80.0, 1.0), run(100.0, 2, 80.0, 1.0)];
+        insert(&conn, "c", &runs, &[]);
+        // E_k falls to 2 at 2 ms (and again at 3 ms: the first counts); the plate
+        // pushes from 1 ms to 2 ms.
+        add_series(
+            &conn,
+            "c-0",
+            1.5e-3,
+            &[
+                (0.0, 0.0, 10.0),
+                (1e-3, 5.0, 4.0),
+                (2e-3, 7.0, 2.0),
+                (3e-3, 0.0, 2.0),
+                (4e-3, 0.0, 3.0),
+            ],
+        );
+        let d = load(&conn, "c", "mem").unwrap();
+        assert_eq!(d.runs[0].t_plate_force_max, 1.5e-3);
+        assert_eq!(d.runs[1].plate_force_max, 1.0);
+        let s = d.series[0].unwrap();
+        assert_eq!(s.samples, 5);
+        assert_eq!((s.t_first, s.t_last), (0.0, 4e-3));
+        assert_eq!((s.e_kinetic_min, s.t_e_kinetic_min), (2.0, 2e-3));
+        assert_eq!(s.contact, Some((1e-3, 2e-3)));
+        assert_eq!(s.sample_interval(), Some(1e-3));
+        // The second run has no series.
+        assert_eq!(d.series[1], None);
     }
 
     #[test]

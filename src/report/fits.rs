@@ -15,18 +15,25 @@
 //! distributions up, so fewer are refused; so is an exponent on the edge of the
 //! scanned range.
 //!
+//! Per radius with runs at two or more angles: how well the seed-mean curves of
+//! m_max, m_2nd, M2/M1, N_f and d over the angles collapse onto one against v_n and
+//! against v0 ([`curve_spread`]). Per grid point: the timing of the plate-force peak
+//! against the kinetic-energy minimum, the peak and the contact duration, averaged
+//! over the seeds.
+//!
 //! An estimate that cannot be made is kept as its reason: in `fits.json` its numbers
 //! are `null` and a `notes` entry says why.
 
 use serde_json::{json, Map, Value};
 
-use super::data::{CampaignData, RunRow};
+use super::data::{CampaignData, PointStats, RunRow, Stat};
 use super::tables::fmt_num;
 use crate::analysis::powerlaw::pool_without_largest;
 use crate::analysis::{
-    collapse, critical_point, fit_binned, fit_log_linear, fit_mle, BinnedFit, BinnedOptions,
-    Collapse, CollapseGroup, CollapseOptions, CriticalMethod, CriticalPoint, CriticalRun,
-    LocateOptions, LogLinearFit, MleFit, MleOptions, Observation, ScalingForm, SideFit,
+    collapse, critical_point, curve_spread, fit_binned, fit_log_linear, fit_mle, BinnedFit,
+    BinnedOptions, Collapse, CollapseGroup, CollapseOptions, CriticalMethod, CriticalPoint,
+    CriticalRun, CurvePoint, LocateOptions, LogLinearFit, MleFit, MleOptions, Observation,
+    ScalingForm, SideFit, Summary,
 };
 
 /// An estimate, or the reason it could not be made.
@@ -126,6 +133,89 @@ pub struct Scaling {
     pub vy_radius: Estimate<CollapseFit>,
 }
 
+/// The spread of one observable's curves over the angles, against one speed.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SpreadAgainst {
+    /// Evaluation points on the overlap range.
+    pub points: usize,
+    /// The overlap range of the speed (cm/s), if the curves overlap.
+    pub range: Option<(f64, f64)>,
+    /// The dimensionless spread (0: a perfect collapse).
+    pub spread: Estimate<f64>,
+    /// The seed noise on the same scale (dimensionless).
+    pub noise: Estimate<f64>,
+}
+
+/// How well one observable collapses onto one curve over the angles at one radius,
+/// against v_n and against v0.
+#[derive(Debug, Clone, PartialEq)]
+pub struct VnCollapse {
+    /// Disc radius R (cm).
+    pub radius: f64,
+    /// The observable, named as in the tables (`m_max/m_tot`, ..., `d`).
+    pub observable: &'static str,
+    /// The angles with runs at this radius (degrees, descending).
+    pub angles: Vec<f64>,
+    /// Against v_n = v0 sin(theta).
+    pub vn: SpreadAgainst,
+    /// Against v0.
+    pub v0: SpreadAgainst,
+    /// spread_vn / spread_v0 (< 1: v_n collapses the curves better than v0).
+    pub ratio: Estimate<f64>,
+}
+
+impl VnCollapse {
+    /// The seed noise reported with the collapse: the one on the v_n overlap range.
+    pub fn noise(&self) -> &Estimate<f64> {
+        &self.vn.noise
+    }
+}
+
+/// The seed mean (and standard error) of one observable at a grid point.
+pub type PointObservable = fn(&PointStats) -> &Stat;
+
+/// The observables whose collapse onto v_n is measured: name (as in the tables) and
+/// the seed mean at a grid point.
+pub const COLLAPSE_OBSERVABLES: [(&str, PointObservable); 5] = [
+    ("m_max/m_tot", |p| &p.m_max),
+    ("m_2nd/m_tot", |p| &p.m_2nd),
+    ("(M2/M1)/m_tot", |p| &p.m_avg),
+    ("N_f", |p| &p.n_fragments),
+    ("d", |p| &p.damage),
+];
+
+/// Plate force and kinetic energy over time at one grid point, over its seeds. Times
+/// in s; a mean over the runs that have what it needs (a stored time series, a
+/// positive plate force), or why there is none.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlateTiming {
+    /// Disc radius R (cm).
+    pub radius: f64,
+    /// Impact angle (degrees).
+    pub theta: f64,
+    /// Impact speed v0 (cm/s).
+    pub v0: f64,
+    /// Normal speed v_n (cm/s).
+    pub vn: f64,
+    /// Finished runs (seeds).
+    pub runs: usize,
+    /// Time of the plate-force peak (s).
+    pub t_fmax: Stat,
+    /// Time of the kinetic-energy minimum of the series (s).
+    pub t_ekmin: Estimate<Stat>,
+    /// t_ekmin - t_fmax per run (s).
+    pub dt: Estimate<Stat>,
+    /// Plate-force peak (dyn per cm of thickness).
+    pub f_max: Stat,
+    /// Kinetic-energy minimum over E0 (mean; dimensionless).
+    pub ek_min_over_e0: Estimate<f64>,
+    /// Last minus first sample time with a positive plate force (s).
+    pub contact: Estimate<Stat>,
+    /// Mean interval between the series' samples (s): the resolution of t_ekmin and
+    /// of the contact duration.
+    pub sample: Estimate<f64>,
+}
+
 /// Every fit of a campaign.
 #[derive(Debug, Clone)]
 pub struct Fits {
@@ -133,6 +223,10 @@ pub struct Fits {
     pub groups: Vec<GroupFits>,
     /// The velocity scaling.
     pub scaling: Scaling,
+    /// The collapse onto v_n, per radius with two or more angles and observable.
+    pub vn_collapse: Vec<VnCollapse>,
+    /// Plate force and kinetic-energy timing per grid point.
+    pub plate_timing: Vec<PlateTiming>,
 }
 
 /// Splits the (sorted) runs into (R, theta) groups: (radius, theta, run indices).
@@ -171,7 +265,178 @@ pub fn fit_all(data: &CampaignData, opts: &FitOptions) -> Fits {
         .map(|(radius, theta, idx)| fit_group(data, radius, theta, idx, opts))
         .collect();
     let scaling = fit_scaling(data, &groups, opts);
-    Fits { groups, scaling }
+    Fits {
+        groups,
+        scaling,
+        vn_collapse: vn_collapse(&data.points),
+        plate_timing: plate_timing(data),
+    }
+}
+
+/// The collapse onto v_n of every observable in [`COLLAPSE_OBSERVABLES`], at every
+/// radius of `points` with two or more angles.
+pub fn vn_collapse(points: &[PointStats]) -> Vec<VnCollapse> {
+    let mut radii: Vec<f64> = points.iter().map(|p| p.radius).collect();
+    radii.sort_by(f64::total_cmp);
+    radii.dedup();
+    let mut out = Vec::new();
+    for radius in radii {
+        let at: Vec<&PointStats> = points.iter().filter(|p| p.radius == radius).collect();
+        let mut angles: Vec<f64> = at.iter().map(|p| p.theta).collect();
+        angles.sort_by(|a, b| b.total_cmp(a));
+        angles.dedup();
+        if angles.len() < 2 {
+            continue;
+        }
+        for (observable, stat) in COLLAPSE_OBSERVABLES {
+            let against = |x: fn(&PointStats) -> f64| -> SpreadAgainst {
+                let curves: Vec<Vec<CurvePoint>> = angles
+                    .iter()
+                    .map(|&th| {
+                        at.iter()
+                            .filter(|p| p.theta == th)
+                            .map(|p| CurvePoint {
+                                x: x(p),
+                                y: stat(p).mean,
+                                se: stat(p).se,
+                            })
+                            .collect()
+                    })
+                    .collect();
+                match curve_spread(&curves) {
+                    Ok(c) => SpreadAgainst {
+                        points: c.points,
+                        range: c.range,
+                        spread: c.spread.map_err(|e| e.to_string()),
+                        noise: c.noise.map_err(|e| e.to_string()),
+                    },
+                    Err(e) => SpreadAgainst {
+                        points: 0,
+                        range: None,
+                        spread: Err(e.to_string()),
+                        noise: Err(e.to_string()),
+                    },
+                }
+            };
+            let vn = against(|p| p.vn);
+            let v0 = against(|p| p.v0);
+            let ratio = match (&vn.spread, &v0.spread) {
+                (Ok(a), Ok(b)) if *b > 0.0 => Ok(a / b),
+                (Ok(_), Ok(_)) => Err("the spread against v0 is 0".to_string()),
+                (Err(e), _) => Err(format!("no spread against v_n: {e}")),
+                (_, Err(e)) => Err(format!("no spread against v0: {e}")),
+            };
+            out.push(VnCollapse {
+                radius,
+                observable,
+                angles: angles.clone(),
+                vn,
+                v0,
+                ratio,
+            });
+        }
+    }
+    out
+}
+
+/// Mean and standard error of `values`, or `why` when there are none.
+fn stat_of(values: &[f64], why: &str) -> Estimate<Stat> {
+    Summary::of(values)
+        .map(|s| Stat {
+            mean: s.mean,
+            se: s.std_err,
+        })
+        .ok_or_else(|| why.to_string())
+}
+
+/// Plate force and kinetic-energy timing per grid point (R, theta, v0) of `data`.
+pub fn plate_timing(data: &CampaignData) -> Vec<PlateTiming> {
+    let mut out: Vec<PlateTiming> = Vec::new();
+    let mut start = 0;
+    while start < data.runs.len() {
+        let r0 = &data.runs[start];
+        let end = start
+            + data.runs[start..]
+                .iter()
+                .take_while(|r| r.radius == r0.radius && r.theta == r0.theta && r.v0 == r0.v0)
+                .count();
+        let idx: Vec<usize> = (start..end).collect();
+        start = end;
+        let runs: Vec<&RunRow> = idx.iter().map(|&i| &data.runs[i]).collect();
+        let with_series: Vec<(&RunRow, &super::data::SeriesSummary)> = idx
+            .iter()
+            .filter_map(|&i| data.series[i].as_ref().map(|s| (&data.runs[i], s)))
+            .collect();
+        let none = format!("none of the {} runs has a stored time series", runs.len());
+        let values = |f: fn(&RunRow) -> f64| -> Vec<f64> { runs.iter().map(|r| f(r)).collect() };
+        let t_fmax_all = values(|r| r.t_plate_force_max);
+        let f_max_all = values(|r| r.plate_force_max);
+        let t_ek: Vec<f64> = with_series.iter().map(|(_, s)| s.t_e_kinetic_min).collect();
+        let dt: Vec<f64> = with_series
+            .iter()
+            .map(|(r, s)| s.t_e_kinetic_min - r.t_plate_force_max)
+            .collect();
+        let ek: Vec<f64> = with_series
+            .iter()
+            .filter(|(r, _)| r.e0 > 0.0)
+            .map(|(r, s)| s.e_kinetic_min / r.e0)
+            .collect();
+        let contact: Vec<f64> = with_series
+            .iter()
+            .filter_map(|(_, s)| s.contact.map(|(a, b)| b - a))
+            .collect();
+        let sample: Vec<f64> = with_series
+            .iter()
+            .filter_map(|(_, s)| s.sample_interval())
+            .collect();
+        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+        let contact_why = if with_series.is_empty() {
+            none.clone()
+        } else {
+            format!(
+                "no sample of the {} stored series has a positive plate force",
+                with_series.len()
+            )
+        };
+        // Every grid point here has at least one run.
+        let of_all = |v: &[f64]| {
+            stat_of(v, "").unwrap_or(Stat {
+                mean: f64::NAN,
+                se: None,
+            })
+        };
+        out.push(PlateTiming {
+            radius: r0.radius,
+            theta: r0.theta,
+            v0: r0.v0,
+            vn: r0.vn,
+            runs: runs.len(),
+            t_fmax: of_all(&t_fmax_all),
+            t_ekmin: stat_of(&t_ek, &none),
+            dt: stat_of(&dt, &none),
+            f_max: of_all(&f_max_all),
+            ek_min_over_e0: if ek.is_empty() {
+                Err(if with_series.is_empty() {
+                    none.clone()
+                } else {
+                    "E0 is not positive".to_string()
+                })
+            } else {
+                Ok(mean(&ek))
+            },
+            contact: stat_of(&contact, &contact_why),
+            sample: if sample.is_empty() {
+                Err(if with_series.is_empty() {
+                    none.clone()
+                } else {
+                    "fewer than two samples per series".to_string()
+                })
+            } else {
+                Ok(mean(&sample))
+            },
+        });
+    }
+    out
 }
 
 fn fit_group(
@@ -513,6 +778,99 @@ fn log_fit_json(
         .collect()
 }
 
+/// `vn_collapse` entries, with a note for each spread or noise that is missing (and
+/// for a missing ratio whose spreads are both there).
+fn vn_collapse_json(list: &[VnCollapse], notes: &mut Notes) -> Vec<Value> {
+    list.iter()
+        .map(|c| {
+            let at = [("radius", c.radius)];
+            let what = |field: &str| format!("collapse onto v_n ({}): {field}", c.observable);
+            for (field, e) in [
+                ("spread_vn", &c.vn.spread),
+                ("spread_v0", &c.v0.spread),
+                ("noise", c.noise()),
+            ] {
+                if let Err(e) = e {
+                    notes.add(&what(field), &at, e);
+                }
+            }
+            if let (Err(e), Ok(_), Ok(_)) = (&c.ratio, &c.vn.spread, &c.v0.spread) {
+                notes.add(&what("ratio"), &at, e);
+            }
+            json!({
+                "radius": num(c.radius),
+                "observable": c.observable,
+                "angles": c.angles.iter().map(|&a| num(a)).collect::<Vec<_>>(),
+                "points_vn": c.vn.points,
+                "points_v0": c.v0.points,
+                "spread_vn": opt(c.vn.spread.as_ref().ok().copied()),
+                "spread_v0": opt(c.v0.spread.as_ref().ok().copied()),
+                "ratio": opt(c.ratio.as_ref().ok().copied()),
+                "noise": opt(c.noise().as_ref().ok().copied()),
+            })
+        })
+        .collect()
+}
+
+/// Seconds to milliseconds.
+pub const MS: f64 = 1e3;
+
+/// `plate_timing` entries (times in ms), with a note per grid point whose kinetic-energy
+/// minimum or contact duration is missing; one note for the campaign instead when no
+/// run has a stored time series.
+fn plate_timing_json(data: &CampaignData, list: &[PlateTiming], notes: &mut Notes) -> Vec<Value> {
+    let any_series = data.series.iter().any(Option::is_some);
+    if !any_series && !list.is_empty() {
+        notes.add(
+            "plate timing (t_Ekmin, contact)",
+            &[],
+            "no run of the campaign has a stored time series",
+        );
+    }
+    let ms = |s: &Estimate<Stat>| {
+        let s = s.as_ref().ok();
+        (
+            opt(s.map(|s| s.mean * MS)),
+            opt(s.and_then(|s| s.se).map(|e| e * MS)),
+        )
+    };
+    list.iter()
+        .map(|p| {
+            let at = [("radius", p.radius), ("theta", p.theta), ("v0", p.v0)];
+            if any_series {
+                if let Err(e) = &p.t_ekmin {
+                    notes.add("plate timing (t_Ekmin)", &at, e);
+                }
+                if let (Err(e), Ok(_)) = (&p.contact, &p.t_ekmin) {
+                    notes.add("plate timing (contact)", &at, e);
+                }
+            }
+            let (t_ek, t_ek_err) = ms(&p.t_ekmin);
+            let (dt, dt_err) = ms(&p.dt);
+            let (contact, contact_err) = ms(&p.contact);
+            json!({
+                "radius": num(p.radius),
+                "theta": num(p.theta),
+                "v0": num(p.v0),
+                "vn": num(p.vn),
+                "runs": p.runs,
+                "t_fmax_ms": num(p.t_fmax.mean * MS),
+                "t_fmax_ms_err": opt(p.t_fmax.se.map(|e| e * MS)),
+                "t_ekmin_ms": t_ek,
+                "t_ekmin_ms_err": t_ek_err,
+                "dt_ms": dt,
+                "dt_ms_err": dt_err,
+                "f_max": num(p.f_max.mean),
+                "f_max_err": opt(p.f_max.se),
+                "ek_min_over_e0": opt(p.ek_min_over_e0.as_ref().ok().copied()),
+                "contact_ms": contact,
+                "contact_ms_err": contact_err,
+                "sample_ms": opt(p.sample.as_ref().ok().map(|s| s * MS)),
+            })
+        })
+        .collect()
+}
+
 /// Assembles `fits.json` for campaign `name`.
 pub fn to_json(name: &str, data: &CampaignData, fits: &Fits) -> Value {
     let mut notes = Notes(Vec::new());
@@ -613,6 +971,8 @@ pub fn to_json(name: &str, data: &CampaignData, fits: &Fits) -> Value {
         "theta": opt(s.theta),
         "v0": opt(s.v0),
     });
+    let vn_collapse = vn_collapse_json(&fits.vn_collapse, &mut notes);
+    let plate_timing = plate_timing_json(data, &fits.plate_timing, &mut notes);
     let versions: Vec<Value> = data
         .versions
         .iter()
@@ -627,6 +987,8 @@ pub fn to_json(name: &str, data: &CampaignData, fits: &Fits) -> Value {
         "nf_fit": nf,
         "damage_fit": damage,
         "velocity_scaling": scaling,
+        "vn_collapse": vn_collapse,
+        "plate_timing": plate_timing,
         "notes": notes.0,
     })
 }
@@ -839,6 +1201,239 @@ mod tests {
         for k in ["gamma", "gamma_err", "lambda2", "lambda2_err"] {
             assert!(vs.get(k).is_some(), "{k}");
         }
+    }
+
+    /// A run of the collapse campaign at normal speed `vn` (cm/s): every observable a
+    /// function of v_n only, m_max and m_2nd with a seed offset of +-1 g (se 0.01 in
+    /// units of m_tot = 100 g over two seeds), d shifted by `d_offset`.
+    fn vn_run(radius: f64, theta: f64, vn: f64, seed: i64, d_offset: f64) -> FakeRun {
+        let v0 = vn / theta.to_radians().sin();
+        let pm = if seed == 1 { -1.0 } else { 1.0 };
+        let m_max = 100.0 / (1.0 + (vn / 250.0).powi(2)) + pm;
+        let m_2nd = 5.0 + vn / 100.0 + pm;
+        FakeRun {
+            radius,
+            theta,
+            v0,
+            seed,
+            m_max,
+            m_2nd,
+            n_fragments: (20.0 * (vn / 100.0).ln()).round() as i64 + 2,
+            damage: 0.001 * vn + d_offset,
+            plate_force: 1.0,
+            fragments: vec![(m_max, 0.0, 0.0), (m_2nd, 0.0, 0.0), (vn / 200.0, 0.0, 0.0)],
+        }
+    }
+
+    #[test]
+    fn curves_of_v_n_collapse_against_v_n_and_not_against_v0() {
+        // R = 5 cm: theta = 90, 60, 45 sampled at the same v_n (v0 = v_n / sin theta),
+        // two seeds; d at 60 deg shifted by 0.01. R = 3 cm: two angles, one seed (no
+        // noise). R = 8 cm: one angle (no entry).
+        let vns = [100.0, 150.0, 200.0, 300.0, 400.0, 600.0];
+        let mut runs = Vec::new();
+        for th in [90.0, 60.0, 45.0] {
+            for &vn in &vns {
+                for seed in [1, 2] {
+                    let offset = if th == 60.0 { 0.01 } else { 0.0 };
+                    runs.push(vn_run(5.0, th, vn, seed, offset));
+                }
+            }
+        }
+        for th in [90.0, 45.0] {
+            runs.extend(vns.iter().map(|&vn| vn_run(3.0, th, vn, 1, 0.0)));
+        }
+        runs.extend(vns.iter().map(|&vn| vn_run(8.0, 90.0, vn, 1, 0.0)));
+        let conn = empty();
+        insert(&conn, "vn", &runs, &[]);
+        let data = load(&conn, "vn", "mem").unwrap();
+        let list = vn_collapse(&data.points);
+        assert_eq!(list.len(), 2 * COLLAPSE_OBSERVABLES.len(), "{list:?}");
+        assert!(list.iter().all(|c| c.radius != 8.0));
+        let at = |r: f64, q: &str| {
+            list.iter()
+                .find(|c| c.radius == r && c.observable == q)
+                .unwrap()
+        };
+        for (q, _) in COLLAPSE_OBSERVABLES {
+            let c = at(5.0, q);
+            assert_eq!(c.angles, vec![90.0, 60.0, 45.0]);
+            assert_eq!(c.vn.points, vns.len(), "{c:?}");
+            // v0 overlap: [100 / sin 45, 600]: 5 grid v0 of 90 deg (150-600), 4 of 60
+            // deg (173-462), 5 of 45 deg (141-566).
+            assert_eq!(c.v0.points, 14, "{c:?}");
+            let v0 = *c.v0.spread.as_ref().unwrap();
+            assert!(v0 > 0.02, "{q}: {c:?}");
+            if q != "d" {
+                let vn = *c.vn.spread.as_ref().unwrap();
+                assert!(vn < 1e-9, "{q}: {c:?}");
+                assert!(*c.ratio.as_ref().unwrap() < 1e-6, "{q}: {c:?}");
+            }
+        }
+        // d: offsets 0, 0.01, 0 at every v_n: population sd sqrt(2) 0.01 / 3, over the
+        // range of d on [100, 600]: 0.61 - 0.1.
+        let d = at(5.0, "d");
+        let want = 2f64.sqrt() * 0.01 / 3.0 / 0.51;
+        let got = *d.vn.spread.as_ref().unwrap();
+        assert!((got - want).abs() < 1e-9, "{got} vs {want}");
+        // m_max/m_tot: se 0.01 at every point, over the range f(100) - f(600).
+        let f = |vn: f64| 1.0 / (1.0 + (vn / 250.0f64).powi(2));
+        let noise = *at(5.0, "m_max/m_tot").noise().as_ref().unwrap();
+        assert!(
+            (noise - 0.01 / (f(100.0) - f(600.0))).abs() < 1e-9,
+            "{noise}"
+        );
+        // Identical seeds of N_f: noise 0; one seed at R = 3 cm: no noise, a reason.
+        assert_eq!(*at(5.0, "N_f").noise().as_ref().unwrap(), 0.0);
+        assert!(at(3.0, "N_f").noise().is_err());
+
+        // fits.json and the table.
+        let fits = fit_all(&data, &quick());
+        let json = to_json("vn", &data, &fits);
+        let entries = json["vn_collapse"].as_array().unwrap();
+        assert_eq!(entries.len(), 10);
+        for e in entries {
+            for k in [
+                "radius",
+                "observable",
+                "angles",
+                "points_vn",
+                "points_v0",
+                "spread_vn",
+                "spread_v0",
+                "ratio",
+                "noise",
+            ] {
+                assert!(e.get(k).is_some(), "{k} in {e}");
+            }
+        }
+        let dj = entries
+            .iter()
+            .find(|e| e["radius"] == 5.0 && e["observable"] == "d")
+            .unwrap();
+        assert_eq!(dj["spread_vn"].as_f64(), Some(got));
+        assert_eq!(dj["angles"], json!([90.0, 60.0, 45.0]));
+        let notes = json["notes"].as_array().unwrap();
+        assert!(notes
+            .iter()
+            .any(|n| n["what"] == "collapse onto v_n (N_f): noise" && n["radius"] == 3.0));
+        let t = crate::report::tables::vn_collapse_table(&fits);
+        assert_eq!(t.rows.len(), 10);
+        let csv = t.to_csv();
+        assert!(csv.starts_with(
+            "R (cm),observable,angles,points v_n,points v0,spread v_n,spread v0,ratio,noise,note\n"
+        ));
+        assert!(csv.contains("5,d,\"90, 60, 45\",6,14,"), "{csv}");
+    }
+
+    #[test]
+    fn plate_timing_has_the_known_times() {
+        use crate::report::data::testdb::add_series;
+        // R = 30 cm, theta = 90, v0 = 250, seeds 1-3: the force peaks at 2.0, 2.1,
+        // 2.2 ms and E_k is smallest (0.1 E0) 0.1 ms later; the plate pushes from 0.3
+        // ms to 4.1, 4.2, 4.3 ms; samples every 0.1 ms. v0 = 500: one run, no series.
+        let run = |v0: f64, seed: i64| FakeRun {
+            radius: 30.0,
+            theta: 90.0,
+            v0,
+            seed,
+            m_max: 50.0,
+            m_2nd: 10.0,
+            n_fragments: 3,
+            damage: 0.1,
+            plate_force: 1e6 * seed as f64,
+            fragments: vec![(50.0, 0.0, 0.0), (10.0, 0.0, 0.0)],
+        };
+        let conn = empty();
+        let runs = [run(250.0, 1), run(250.0, 2), run(250.0, 3), run(500.0, 1)];
+        insert(&conn, "pt", &runs, &[]);
+        let e0 = 0.5 * 100.0 * 250.0 * 250.0;
+        for s in 1..=3usize {
+            let k_min = 20 + s;
+            let rows: Vec<(f64, f64, f64)> = (0..60usize)
+                .map(|k| {
+                    let t = k as f64 * 1e-4;
+                    let force = if (3..=40 + s).contains(&k) { 5.0 } else { 0.0 };
+                    let d = k as f64 - k_min as f64;
+                    (t, force, e0 * (0.1 + 0.01 * d * d))
+                })
+                .collect();
+            add_series(
+                &conn,
+                &format!("pt-{}", s - 1),
+                (19 + s) as f64 * 1e-4,
+                &rows,
+            );
+        }
+        let data = load(&conn, "pt", "mem").unwrap();
+        let list = plate_timing(&data);
+        assert_eq!(list.len(), 2);
+        let p = &list[0];
+        assert_eq!((p.radius, p.theta, p.v0, p.runs), (30.0, 90.0, 250.0, 3));
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-9;
+        let se3 = 1e-4 / 3f64.sqrt();
+        assert!(close(p.t_fmax.mean, 2.1e-3) && close(p.t_fmax.se.unwrap(), se3));
+        let t_ek = p.t_ekmin.as_ref().unwrap();
+        assert!(
+            close(t_ek.mean, 2.2e-3) && close(t_ek.se.unwrap(), se3),
+            "{t_ek:?}"
+        );
+        let dt = p.dt.as_ref().unwrap();
+        assert!(close(dt.mean, 1e-4) && dt.se.unwrap() < 1e-12, "{dt:?}");
+        assert!(close(p.f_max.mean, 2e6) && close(p.f_max.se.unwrap(), 1e6 / 3f64.sqrt()));
+        assert!(close(*p.ek_min_over_e0.as_ref().unwrap(), 0.1));
+        let c = p.contact.as_ref().unwrap();
+        assert!(close(c.mean, 3.9e-3) && close(c.se.unwrap(), se3), "{c:?}");
+        assert!(close(*p.sample.as_ref().unwrap(), 1e-4));
+        let q = &list[1];
+        assert_eq!((q.v0, q.runs), (500.0, 1));
+        assert!(q.t_ekmin.is_err() && q.contact.is_err() && q.dt.is_err());
+        assert_eq!(q.f_max.se, None);
+
+        // fits.json in ms, a note for the point without a series.
+        let fits = fit_all(&data, &quick());
+        let json = to_json("pt", &data, &fits);
+        let e = &json["plate_timing"][0];
+        for (k, want) in [
+            ("t_fmax_ms", 2.1),
+            ("t_fmax_ms_err", 0.1 / 3f64.sqrt()),
+            ("t_ekmin_ms", 2.2),
+            ("dt_ms", 0.1),
+            ("f_max", 2e6),
+            ("ek_min_over_e0", 0.1),
+            ("contact_ms", 3.9),
+            ("contact_ms_err", 0.1 / 3f64.sqrt()),
+            ("sample_ms", 0.1),
+        ] {
+            let got = e[k].as_f64().unwrap();
+            assert!(
+                (got - want).abs() < 1e-6 * want.abs().max(1.0),
+                "{k}: {got}"
+            );
+        }
+        for k in [
+            "radius",
+            "theta",
+            "v0",
+            "vn",
+            "runs",
+            "t_ekmin_ms_err",
+            "dt_ms_err",
+            "f_max_err",
+        ] {
+            assert!(e.get(k).is_some(), "{k}");
+        }
+        let e = &json["plate_timing"][1];
+        assert!(e["t_ekmin_ms"].is_null() && e["contact_ms"].is_null());
+        assert!(e["f_max"].as_f64().is_some() && e["f_max_err"].is_null());
+        let notes = json["notes"].as_array().unwrap();
+        assert!(notes
+            .iter()
+            .any(|n| n["what"] == "plate timing (t_Ekmin)" && n["v0"] == 500.0));
+        let t = crate::report::tables::plate_timing_table(&fits);
+        let md = t.to_markdown();
+        assert!(md.contains("| 30 | 90 | 250 |"), "{md}");
+        assert!(md.contains("t_Ekmin - t_Fmax (ms)"), "{md}");
     }
 
     #[test]

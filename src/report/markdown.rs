@@ -32,6 +32,10 @@ pub struct ReportParts<'a> {
     pub tau: &'a Table,
     /// Velocity scaling.
     pub scaling: &'a Table,
+    /// The collapse onto v_n.
+    pub vn_collapse: &'a Table,
+    /// Plate-force and kinetic-energy timing.
+    pub plate_timing: &'a Table,
     /// Figures written.
     pub figures: &'a [Figure],
     /// Figures that could not be drawn.
@@ -230,6 +234,33 @@ pub fn render(p: &ReportParts) -> String {
     table(w, p.tau);
     let _ = writeln!(w, "## Velocity-distribution scaling\n");
     table(w, p.scaling);
+    let _ = writeln!(w, "## Collapse onto v_n\n");
+    let _ = writeln!(
+        w,
+        "Per radius with runs at two or more angles and per observable (seed means of \
+         m_max/m_tot, m_2nd/m_tot, (M2/M1)/m_tot, N_f, d), with x = v_n = v0 sin θ and \
+         with x = v0: on the overlap range L of the angles' x (the largest smallest x to \
+         the smallest largest x), each angle's curve is interpolated linearly in ln x at \
+         the union of all angles' grid x inside L; the spread is the square root of the \
+         mean, over those points, of the population variance over the angles, divided by \
+         the range (max − min) of the seed means of all grid points inside L. It is \
+         dimensionless, 0 for a perfect collapse; ratio = spread(v_n)/spread(v0) is below 1 \
+         where v_n collapses the curves better than v0. The noise is the root mean square \
+         standard error of the grid points inside the v_n overlap range on the same scale: \
+         a spread near it is a collapse within the seed scatter.\n"
+    );
+    table(w, p.vn_collapse);
+    let _ = writeln!(w, "## Plate force and kinetic energy\n");
+    let _ = writeln!(
+        w,
+        "Per grid point, over the seeds: the time of the plate-force peak t_Fmax (from the \
+         run), the time t_Ekmin of the smallest kinetic energy of the stored series and \
+         their difference (paired per run; the paper has the peak at the kinetic-energy \
+         minimum), the peak F_max, the smallest kinetic energy over E0, and the contact \
+         duration (last minus first sample with a positive plate force); t_Ekmin and the \
+         contact are resolved to the sample interval of the series.\n"
+    );
+    table(w, p.plate_timing);
 
     let _ = writeln!(w, "## Figures\n");
     let mut sections: Vec<Section> = p.figures.iter().map(|f| f.section).collect();

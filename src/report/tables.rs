@@ -2,13 +2,13 @@
 //! with their standard errors as `x ± e`, rounded to the error's second significant
 //! digit) and RFC 4180 CSV for machines (full precision, the error in its own
 //! `NAME_err` column, missing values empty). Also the report's tables themselves:
-//! seed averages per grid point, critical points, log-fits, tau, velocity scaling and
-//! missing grid points.
+//! seed averages per grid point, critical points, log-fits, tau, velocity scaling, the
+//! collapse onto v_n, plate-force timing and missing grid points.
 
 use std::fmt::Write;
 
 use super::data::{CampaignData, GridStatus, PointStats, Stat};
-use super::fits::{collapse_of, Estimate, Fits};
+use super::fits::{collapse_of, Estimate, Fits, MS};
 use crate::analysis::{LogLinearFit, SideFit};
 
 /// One cell of a table.
@@ -566,6 +566,128 @@ pub fn scaling_table(fits: &Fits) -> Table {
             ],
         };
         t.rows.push(head.into_iter().chain(rest).collect());
+    }
+    t
+}
+
+/// The collapse onto v_n: per radius and observable, the spread of the angles' curves
+/// against v_n and against v0, their ratio and the seed noise (all dimensionless).
+pub fn vn_collapse_table(fits: &Fits) -> Table {
+    let mut t = Table::new(
+        "vn_collapse",
+        "Spread of the curves over the angles (degrees) against v_n and against v0",
+        vec![
+            Column::new("R", "cm"),
+            Column::new("observable", ""),
+            Column::new("angles", ""),
+            Column::new("points v_n", ""),
+            Column::new("points v0", ""),
+            Column::new("spread v_n", ""),
+            Column::new("spread v0", ""),
+            Column::new("ratio", ""),
+            Column::new("noise", ""),
+            Column::new("note", ""),
+        ],
+    );
+    for c in &fits.vn_collapse {
+        let angles: Vec<String> = c.angles.iter().map(|a| a.to_string()).collect();
+        let mut why: Vec<String> = Vec::new();
+        let mut cell = |label: &str, e: &Estimate<f64>| match e {
+            Ok(x) => Cell::Num(*x),
+            Err(e) => {
+                if !why.iter().any(|w| w.ends_with(e.as_str())) {
+                    why.push(format!("{label}: {e}"));
+                }
+                Cell::Missing
+            }
+        };
+        let row = vec![
+            Cell::Exact(c.radius),
+            Cell::Text(c.observable.into()),
+            Cell::Text(angles.join(", ")),
+            Cell::Int(c.vn.points as i64),
+            Cell::Int(c.v0.points as i64),
+            cell("spread v_n", &c.vn.spread),
+            cell("spread v0", &c.v0.spread),
+            match (&c.ratio, &c.vn.spread, &c.v0.spread) {
+                (Ok(x), _, _) => Cell::Num(*x),
+                (Err(e), Ok(_), Ok(_)) => cell("ratio", &Err(e.clone())),
+                _ => Cell::Missing,
+            },
+            cell("noise", c.noise()),
+        ];
+        let note = if why.is_empty() {
+            Cell::Text(String::new())
+        } else {
+            reason(&why.join("; "))
+        };
+        t.rows.push(row.into_iter().chain([note]).collect());
+    }
+    t
+}
+
+fn ms(s: &Estimate<Stat>) -> Cell {
+    match s {
+        Ok(s) => Cell::Est(s.mean * MS, s.se.map(|e| e * MS)),
+        Err(_) => Cell::Missing,
+    }
+}
+
+/// The plate-force peak against the kinetic-energy minimum per grid point (times in
+/// ms, mean ± standard error over the seeds).
+pub fn plate_timing_table(fits: &Fits) -> Table {
+    let mut t = Table::new(
+        "plate_timing",
+        "Plate-force peak and kinetic-energy minimum (mean ± standard error over the seeds)",
+        vec![
+            Column::new("R", "cm"),
+            Column::new("theta", "deg"),
+            Column::new("v0", "cm/s"),
+            Column::new("v_n", "cm/s"),
+            Column::new("runs", ""),
+            Column::est("t_Fmax", "ms"),
+            Column::est("t_Ekmin", "ms"),
+            Column::est("t_Ekmin - t_Fmax", "ms"),
+            Column::est("F_max", "dyn"),
+            Column::new("E_k_min/E0", ""),
+            Column::est("contact", "ms"),
+            Column::new("sample interval", "ms"),
+            Column::new("note", ""),
+        ],
+    );
+    for p in &fits.plate_timing {
+        let mut why: Vec<&str> = Vec::new();
+        for e in [&p.t_ekmin, &p.contact] {
+            if let Err(e) = e {
+                if !why.contains(&e.as_str()) {
+                    why.push(e);
+                }
+            }
+        }
+        let note = if why.is_empty() {
+            Cell::Text(String::new())
+        } else {
+            reason(&why.join("; "))
+        };
+        t.rows.push(vec![
+            Cell::Exact(p.radius),
+            Cell::Exact(p.theta),
+            Cell::Exact(p.v0),
+            Cell::Num(p.vn),
+            Cell::Int(p.runs as i64),
+            Cell::Est(p.t_fmax.mean * MS, p.t_fmax.se.map(|e| e * MS)),
+            ms(&p.t_ekmin),
+            ms(&p.dt),
+            Cell::stat(&p.f_max),
+            p.ek_min_over_e0
+                .as_ref()
+                .map_or(Cell::Missing, |x| Cell::Num(*x)),
+            ms(&p.contact),
+            p.sample
+                .as_ref()
+                .map_or(Cell::Missing, |x| Cell::Num(x * MS)),
+            note,
+        ]);
     }
     t
 }
