@@ -250,7 +250,7 @@ pub fn render(p: &ReportParts) -> String {
          a spread near it is a collapse within the seed scatter.\n"
     );
     table(w, p.vn_collapse);
-    let _ = writeln!(w, "## Plate force and kinetic energy\n");
+    let _ = writeln!(w, "## Plate-force peak and kinetic-energy minimum\n");
     let _ = writeln!(
         w,
         "Per grid point, over the seeds: the time of the plate-force peak t_Fmax (from the \
