@@ -12,18 +12,26 @@ use super::Vec2;
 /// Largest number of vertices an overlap polygon may have.
 pub const MAX_CLIP: usize = 64;
 
+/// Flag of a vertex of a [`ClipOutput`]: it is a crossing of the two boundaries.
+const CROSSING: u8 = 1;
+/// Flag of a vertex of a [`ClipOutput`]: the edge from it to the next vertex lies on
+/// the clip boundary.
+const ON_CLIP: u8 = 2;
+/// The flags of the subject's vertices (none), for the first stage, which reads the
+/// subject in place.
+const NO_FLAGS: [u8; MAX_CLIP] = [0; MAX_CLIP];
+
 /// The result of clipping one convex polygon by another.
 #[derive(Debug, Clone)]
 pub struct ClipOutput {
     /// Vertices of the intersection, counter-clockwise.
     pub pts: [Vec2; MAX_CLIP],
-    /// Whether each vertex is a crossing of the two boundaries.
-    pub crossing: [bool; MAX_CLIP],
     /// Number of vertices in `pts`.
     pub n: usize,
-    // Scratch: whether the edge from each vertex to the next lies on the clip boundary.
-    on_clip: [bool; MAX_CLIP],
-    // Scratch: signed distances of the vertices to the current clip edge.
+    // Per vertex: CROSSING and ON_CLIP bits.
+    flags: [u8; MAX_CLIP],
+    // Scratch: signed distances of the source vertices to the clip edge of the stage
+    // that writes into this buffer.
     dist: [f64; MAX_CLIP],
 }
 
@@ -31,9 +39,8 @@ impl Default for ClipOutput {
     fn default() -> Self {
         ClipOutput {
             pts: [Vec2::zeros(); MAX_CLIP],
-            crossing: [false; MAX_CLIP],
             n: 0,
-            on_clip: [false; MAX_CLIP],
+            flags: [0; MAX_CLIP],
             dist: [0.0; MAX_CLIP],
         }
     }
@@ -45,39 +52,46 @@ impl ClipOutput {
         &self.pts[..self.n]
     }
 
+    /// Whether vertex `k` of the intersection is a crossing of the two boundaries.
+    pub fn is_crossing(&self, k: usize) -> bool {
+        self.flags[k] & CROSSING != 0
+    }
+
     /// The two boundary crossings farthest apart (the contact line S1 S2), if there
     /// are at least two.
     pub fn contact_line(&self) -> Option<(Vec2, Vec2)> {
-        let mut first: Option<Vec2> = None;
-        let mut second: Option<Vec2> = None;
+        let n = self.n.min(MAX_CLIP);
+        let (pts, flags) = (&self.pts[..n], &self.flags[..n]);
+        let mut first = Vec2::zeros();
+        let mut second = Vec2::zeros();
         let mut count = 0;
-        for k in 0..self.n {
-            if self.crossing[k] {
+        for (p, &f) in pts.iter().zip(flags) {
+            if f & CROSSING != 0 {
                 count += 1;
                 match count {
-                    1 => first = Some(self.pts[k]),
-                    2 => second = Some(self.pts[k]),
+                    1 => first = *p,
+                    2 => second = *p,
                     _ => {}
                 }
             }
         }
         if count == 2 {
-            return Some((first?, second?));
+            return Some((first, second));
         }
         if count < 2 {
             return None;
         }
         // Rare: more than two crossings; take the pair farthest apart.
         let mut best = (0.0, Vec2::zeros(), Vec2::zeros());
-        for a in 0..self.n {
-            if !self.crossing[a] {
+        for a in 0..n {
+            if flags[a] & CROSSING == 0 {
                 continue;
             }
-            for b in a + 1..self.n {
-                if self.crossing[b] {
-                    let d = (self.pts[b] - self.pts[a]).norm_squared();
+            for b in a + 1..n {
+                if flags[b] & CROSSING != 0 {
+                    let d = (pts[b] - pts[a]).norm_squared();
                     if d > best.0 {
-                        best = (d, self.pts[a], self.pts[b]);
+                        best = (d, pts[a], pts[b]);
                     }
                 }
             }
@@ -116,93 +130,163 @@ pub fn clip_convex_from(
     out: &mut ClipOutput,
     scratch: &mut ClipOutput,
 ) -> bool {
+    match clip_stages(subject, center, radius, clip, start, out, scratch) {
+        Held::First => true,
+        Held::Second => {
+            let n = scratch.n;
+            out.pts[..n].copy_from_slice(&scratch.pts[..n]);
+            out.flags[..n].copy_from_slice(&scratch.flags[..n]);
+            out.n = n;
+            true
+        }
+        Held::Nothing => {
+            out.n = 0;
+            false
+        }
+    }
+}
+
+/// [`clip_convex_from`] into whichever of the two buffers `bufs` the last stage
+/// wrote (no copy); None when the polygons do not overlap.
+#[inline]
+pub fn clip_convex_in<'a>(
+    subject: &[Vec2],
+    center: Vec2,
+    radius: f64,
+    clip: &[Vec2],
+    start: usize,
+    bufs: &'a mut (ClipOutput, ClipOutput),
+) -> Option<&'a ClipOutput> {
+    let (first, second) = (&mut bufs.0, &mut bufs.1);
+    match clip_stages(subject, center, radius, clip, start, first, second) {
+        Held::First => Some(first),
+        Held::Second => Some(second),
+        Held::Nothing => None,
+    }
+}
+
+/// Which buffer holds the result of [`clip_stages`].
+enum Held {
+    /// No overlap.
+    Nothing,
+    /// The first buffer.
+    First,
+    /// The second buffer.
+    Second,
+}
+
+/// What one stage of Sutherland-Hodgman did.
+enum Stage {
+    /// The edge cuts nothing away: the polygon stays as it is.
+    Keep,
+    /// Everything is outside.
+    Empty,
+    /// The clipped polygon, with this many vertices, is in the destination.
+    Cut(usize),
+}
+
+/// One Sutherland-Hodgman stage: clips the polygon `pts` (vertex flags `flags`) by
+/// the half-plane left of the edge from `q0` along `e`, into `dst` (whose `dist`
+/// serves as scratch), unless the edge cuts nothing or everything.
+#[inline(always)]
+fn stage(pts: &[Vec2], flags: &[u8], q0: Vec2, e: Vec2, dst: &mut ClipOutput) -> Stage {
+    let len = pts.len().min(MAX_CLIP);
+    let (pts, flags) = (&pts[..len], &flags[..len]);
+    let dist = &mut dst.dist[..len];
+    // Signed distances (times |e|) of the vertices; count those outside.
+    let mut n_out = 0usize;
+    for (d, p) in dist.iter_mut().zip(pts) {
+        let s = cross(e, p - q0);
+        *d = s;
+        n_out += (s < 0.0) as usize;
+    }
+    if n_out == 0 {
+        return Stage::Keep;
+    }
+    if n_out == len {
+        return Stage::Empty;
+    }
+    let mut cnt = 0usize;
+    let (mut pa, mut sa, mut fa) = (pts[len - 1], dist[len - 1], flags[len - 1]);
+    for ((&pb, &sb), &fb) in pts.iter().zip(dist.iter()).zip(flags) {
+        let a_in = sa >= 0.0;
+        let b_in = sb >= 0.0;
+        if a_in != b_in && cnt < MAX_CLIP {
+            let t = sa / (sa - sb);
+            dst.pts[cnt] = pa + (pb - pa) * t;
+            let a_on = fa & ON_CLIP != 0;
+            dst.flags[cnt] =
+                if a_on { 0 } else { CROSSING } | if a_in || a_on { ON_CLIP } else { 0 };
+            cnt += 1;
+        }
+        if b_in && cnt < MAX_CLIP {
+            dst.pts[cnt] = pb;
+            dst.flags[cnt] = fb;
+            cnt += 1;
+        }
+        (pa, sa, fa) = (pb, sb, fb);
+    }
+    Stage::Cut(cnt)
+}
+
+/// Sutherland-Hodgman of `subject` by `clip` from edge `start`, skipping the edges
+/// whose half-plane holds the circle (`center`, `radius`); the stages write into
+/// `first` and `second` in turn (the first one reads the subject in place).
+#[inline(always)]
+fn clip_stages(
+    subject: &[Vec2],
+    center: Vec2,
+    radius: f64,
+    clip: &[Vec2],
+    start: usize,
+    first: &mut ClipOutput,
+    second: &mut ClipOutput,
+) -> Held {
     let r2 = radius * radius;
     let n = subject.len().min(MAX_CLIP);
-    let mut src: &mut ClipOutput = out;
-    let mut dst: &mut ClipOutput = scratch;
-    src.pts[..n].copy_from_slice(&subject[..n]);
-    src.crossing[..n].fill(false);
-    src.on_clip[..n].fill(false);
-    src.n = n;
+    let subject = &subject[..n];
     let m = clip.len();
-    let mut swapped = false;
-    let mut ok = true;
-    let start = if start < m { start } else { 0 };
-    for step in 0..m {
-        let k = if start + step < m {
-            start + step
-        } else {
-            start + step - m
-        };
+    // Which polygon the next stage reads: 0 the subject, 1 `first`, 2 `second`.
+    let mut cur = 0u8;
+    let mut k = if start < m { start } else { 0 };
+    for _ in 0..m {
+        let k1 = if k + 1 == m { 0 } else { k + 1 };
         let q0 = clip[k];
-        let e = clip[if k + 1 == m { 0 } else { k + 1 }] - q0;
+        let e = clip[k1] - q0;
+        k = k1;
         let sc = cross(e, center - q0);
         if sc > 0.0 && sc * sc >= r2 * e.norm_squared() {
             continue;
         }
-        // Signed distances (times |e|) of the current vertices; skip edges that cut
-        // nothing, stop when everything is outside.
-        let mut any_out = false;
-        let mut any_in = false;
-        for v in 0..src.n {
-            let s = cross(e, src.pts[v] - q0);
-            src.dist[v] = s;
-            if s < 0.0 {
-                any_out = true;
-            } else {
-                any_in = true;
+        let r = match cur {
+            0 => stage(subject, &NO_FLAGS, q0, e, first),
+            1 => stage(&first.pts[..first.n], &first.flags, q0, e, second),
+            _ => stage(&second.pts[..second.n], &second.flags, q0, e, first),
+        };
+        match r {
+            Stage::Keep => continue,
+            Stage::Empty => return Held::Nothing,
+            Stage::Cut(cnt) => {
+                let dst = if cur == 1 { &mut *second } else { &mut *first };
+                dst.n = cnt;
+                if cnt < 3 {
+                    return Held::Nothing;
+                }
+                cur = if cur == 1 { 2 } else { 1 };
             }
-        }
-        if !any_out {
-            continue;
-        }
-        if !any_in {
-            ok = false;
-            break;
-        }
-        let mut cnt = 0usize;
-        let len = src.n;
-        let mut a = len - 1;
-        for b in 0..len {
-            let (sa, sb) = (src.dist[a], src.dist[b]);
-            let a_in = sa >= 0.0;
-            let b_in = sb >= 0.0;
-            if a_in != b_in && cnt < MAX_CLIP {
-                let t = sa / (sa - sb);
-                dst.pts[cnt] = src.pts[a] + (src.pts[b] - src.pts[a]) * t;
-                dst.crossing[cnt] = !src.on_clip[a];
-                dst.on_clip[cnt] = a_in || src.on_clip[a];
-                cnt += 1;
-            }
-            if b_in && cnt < MAX_CLIP {
-                dst.pts[cnt] = src.pts[b];
-                dst.crossing[cnt] = src.crossing[b];
-                dst.on_clip[cnt] = src.on_clip[b];
-                cnt += 1;
-            }
-            a = b;
-        }
-        dst.n = cnt;
-        std::mem::swap(&mut src, &mut dst);
-        swapped = !swapped;
-        if cnt < 3 {
-            ok = false;
-            break;
         }
     }
-    if swapped {
-        // The result is in `scratch` (now `src`); copy it to `out` (now `dst`).
-        let n = src.n;
-        dst.pts[..n].copy_from_slice(&src.pts[..n]);
-        dst.crossing[..n].copy_from_slice(&src.crossing[..n]);
-        dst.n = n;
-        if !ok {
-            dst.n = 0;
+    match cur {
+        0 => {
+            // Nothing cut: the subject itself.
+            first.pts[..n].copy_from_slice(subject);
+            first.flags[..n].fill(0);
+            first.n = n;
+            Held::First
         }
-    } else if !ok {
-        src.n = 0;
+        1 => Held::First,
+        _ => Held::Second,
     }
-    ok
 }
 
 /// Area, centroid and contact line of the overlap of two convex polygons.

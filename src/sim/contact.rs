@@ -2,8 +2,7 @@
 //! Cundall-Strack friction) and the frictionless plate (MODEL.md section 2).
 
 use super::clip::{
-    below_plate, clip_convex_from, overlap_with_thickness, polygon_area_centroid, ClipOutput,
-    Overlap,
+    below_plate, clip_convex_in, overlap_with_thickness, polygon_area_centroid, ClipOutput, Overlap,
 };
 use super::Vec2;
 
@@ -140,8 +139,7 @@ pub fn polygon_contact(
     let ov = if law.with_energy {
         overlap_with_thickness(a.verts, b.verts)
     } else {
-        let (out, scratch) = (&mut clip.0, &mut clip.1);
-        if clip_convex_from(a.verts, a.x, a.r_bound, b.verts, state.edge, out, scratch) {
+        if let Some(out) = clip_convex_in(a.verts, a.x, a.r_bound, b.verts, state.edge, clip) {
             let (area, centroid) = polygon_area_centroid(out.points());
             (area > 0.0).then(|| Overlap {
                 area,
