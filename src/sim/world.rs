@@ -32,6 +32,51 @@ pub struct Energies {
     pub broken: f64,
 }
 
+/// What the force loops read of one polygon, in one record: its current (predicted)
+/// kinematics and the static data of a [`Body`].
+#[derive(Debug, Clone, Copy)]
+struct Rec {
+    /// Centre of mass, cm.
+    x: Vec2,
+    /// Velocity, cm/s.
+    v: Vec2,
+    /// Angular velocity, rad/s.
+    omega: f64,
+    /// (cos, sin) of the rotation since the start.
+    rot: (f64, f64),
+    /// Mass, g.
+    mass: f64,
+    /// Radius of the circle of equal area, cm.
+    r_eq: f64,
+    /// Bounding radius, cm.
+    r_bound: f64,
+    /// The range of its vertices in the vertex arrays.
+    verts: (u32, u32),
+}
+
+/// The loads accumulated on one polygon in a step.
+#[derive(Debug, Clone, Copy)]
+struct Load {
+    /// Force, dyn.
+    f: Vec2,
+    /// Torque, dyn cm.
+    t: f64,
+}
+
+/// The [`Body`] of the polygon with record `r`, its vertices taken from `verts`.
+#[inline(always)]
+fn body<'a>(r: &Rec, verts: &'a [Vec2]) -> Body<'a> {
+    Body {
+        verts: &verts[r.verts.0 as usize..r.verts.1 as usize],
+        x: r.x,
+        v: r.v,
+        omega: r.omega,
+        mass: r.mass,
+        r_eq: r.r_eq,
+        r_bound: r.r_bound,
+    }
+}
+
 /// One run in progress.
 #[derive(Debug)]
 pub struct World {
@@ -50,22 +95,19 @@ pub struct World {
     inertia: Vec<f64>,
     r_eq: Vec<f64>,
     r_bound: Vec<f64>,
-    vstart: Vec<u32>,
     local: Vec<Vec2>,
     // Per polygon, dynamic: scaled derivatives of x, y, psi.
-    gx: Vec<Dof>,
-    gy: Vec<Dof>,
-    gp: Vec<Dof>,
-    // Kinematics of the current (predicted) state.
+    g: Vec<[Dof; 3]>,
+    // Kinematics of the current (predicted) state; `rec` holds them again, with the
+    // static data, for the force loops.
     pos: Vec<Vec2>,
     vel: Vec<Vec2>,
     psi: Vec<f64>,
-    rot: Vec<(f64, f64)>,
     omega: Vec<f64>,
+    rec: Vec<Rec>,
     verts: Vec<Vec2>,
     // Accumulated loads.
-    force: Vec<Vec2>,
-    torque: Vec<f64>,
+    load: Vec<Load>,
     // Beams.
     broken: Vec<bool>,
     adj_start: Vec<u32>,
@@ -147,15 +189,31 @@ impl World {
             local.extend_from_slice(&p.local);
             vstart.push(local.len() as u32);
         }
-        let gx = disc
+        let g = disc
             .polygons
             .iter()
-            .map(|p| [p.center.x, v0.x * dt, 0.0, 0.0, 0.0, 0.0])
+            .map(|p| {
+                [
+                    [p.center.x, v0.x * dt, 0.0, 0.0, 0.0, 0.0],
+                    [p.center.y, v0.y * dt, 0.0, 0.0, 0.0, 0.0],
+                    [0.0; 6],
+                ]
+            })
             .collect();
-        let gy = disc
+        let rec = disc
             .polygons
             .iter()
-            .map(|p| [p.center.y, v0.y * dt, 0.0, 0.0, 0.0, 0.0])
+            .zip(vstart.windows(2))
+            .map(|(p, w)| Rec {
+                x: Vec2::zeros(),
+                v: Vec2::zeros(),
+                omega: 0.0,
+                rot: (1.0, 0.0),
+                mass: p.mass,
+                r_eq: p.r_eq,
+                r_bound: p.r_bound,
+                verts: (w[0], w[1]),
+            })
             .collect();
         // Adjacency (CSR): for each polygon its (neighbour, beam) sorted by neighbour.
         let mut deg = vec![0u32; n + 1];
@@ -195,19 +253,21 @@ impl World {
             inertia: disc.polygons.iter().map(|p| p.inertia).collect(),
             r_eq: disc.polygons.iter().map(|p| p.r_eq).collect(),
             r_bound: disc.polygons.iter().map(|p| p.r_bound).collect(),
-            vstart,
             verts: vec![Vec2::zeros(); local.len()],
             local,
-            gx,
-            gy,
-            gp: vec![[0.0; 6]; n],
+            g,
             pos: vec![Vec2::zeros(); n],
             vel: vec![Vec2::zeros(); n],
             psi: vec![0.0; n],
-            rot: vec![(1.0, 0.0); n],
             omega: vec![0.0; n],
-            force: vec![Vec2::zeros(); n],
-            torque: vec![0.0; n],
+            rec,
+            load: vec![
+                Load {
+                    f: Vec2::zeros(),
+                    t: 0.0
+                };
+                n
+            ],
             broken: vec![false; disc.beams.len()],
             adj_start,
             adj,
@@ -238,9 +298,9 @@ impl World {
     /// tests of free vibration).
     pub fn perturb(&mut self, dv: &[Vec2], domega: &[f64]) {
         for i in 0..self.len() {
-            self.gx[i][1] += dv[i].x * self.dt;
-            self.gy[i][1] += dv[i].y * self.dt;
-            self.gp[i][1] += domega[i] * self.dt;
+            self.g[i][0][1] += dv[i].x * self.dt;
+            self.g[i][1][1] += dv[i].y * self.dt;
+            self.g[i][2][1] += domega[i] * self.dt;
         }
         self.update_kinematics();
     }
@@ -248,8 +308,8 @@ impl World {
     /// Moves the whole disc by `d`, cm (for tests away from the plate).
     pub fn shift(&mut self, d: Vec2) {
         for i in 0..self.len() {
-            self.gx[i][0] += d.x;
-            self.gy[i][0] += d.y;
+            self.g[i][0][0] += d.x;
+            self.g[i][1][0] += d.y;
         }
         self.update_kinematics();
     }
@@ -260,12 +320,13 @@ impl World {
     /// its own [`World::update_kinematics`]).
     fn update_velocities(&mut self) {
         let inv_dt = 1.0 / self.dt;
-        for i in 0..self.len() {
-            let (x, y, p) = (&self.gx[i], &self.gy[i], &self.gp[i]);
-            self.pos[i] = Vec2::new(x[0], y[0]);
-            self.vel[i] = Vec2::new(x[1] * inv_dt, y[1] * inv_dt);
-            self.psi[i] = p[0];
-            self.omega[i] = p[1] * inv_dt;
+        let out = self.pos.iter_mut().zip(&mut self.vel);
+        let out = out.zip(self.psi.iter_mut().zip(&mut self.omega));
+        for ([x, y, p], ((pos, vel), (psi, omega))) in self.g.iter().zip(out) {
+            *pos = Vec2::new(x[0], y[0]);
+            *vel = Vec2::new(x[1] * inv_dt, y[1] * inv_dt);
+            *psi = p[0];
+            *omega = p[1] * inv_dt;
         }
     }
 
@@ -273,33 +334,24 @@ impl World {
     /// integrator state.
     fn update_kinematics(&mut self) {
         let inv_dt = 1.0 / self.dt;
-        for i in 0..self.len() {
-            let (x, y, p) = (&self.gx[i], &self.gy[i], &self.gp[i]);
+        let out = self.pos.iter_mut().zip(&mut self.vel);
+        let out = out.zip(self.psi.iter_mut().zip(&mut self.omega));
+        for (([x, y, p], r), ((pos, vel), (psi, omega))) in
+            self.g.iter().zip(&mut self.rec).zip(out)
+        {
             let c = Vec2::new(x[0], y[0]);
-            self.pos[i] = c;
-            self.vel[i] = Vec2::new(x[1] * inv_dt, y[1] * inv_dt);
-            self.psi[i] = p[0];
-            self.omega[i] = p[1] * inv_dt;
+            let v = Vec2::new(x[1] * inv_dt, y[1] * inv_dt);
+            let w = p[1] * inv_dt;
+            *pos = c;
+            *vel = v;
+            *psi = p[0];
+            *omega = w;
             let (s, co) = p[0].sin_cos();
-            self.rot[i] = (co, s);
-            let (a, b) = (self.vstart[i] as usize, self.vstart[i + 1] as usize);
-            for k in a..b {
-                let l = self.local[k];
-                self.verts[k] = c + Vec2::new(co * l.x - s * l.y, s * l.x + co * l.y);
+            (r.x, r.v, r.omega, r.rot) = (c, v, w, (co, s));
+            let (a, b) = (r.verts.0 as usize, r.verts.1 as usize);
+            for (vert, l) in self.verts[a..b].iter_mut().zip(&self.local[a..b]) {
+                *vert = c + Vec2::new(co * l.x - s * l.y, s * l.x + co * l.y);
             }
-        }
-    }
-
-    #[inline(always)]
-    fn body(&self, i: usize) -> Body<'_> {
-        Body {
-            verts: &self.verts[self.vstart[i] as usize..self.vstart[i + 1] as usize],
-            x: self.pos[i],
-            v: self.vel[i],
-            omega: self.omega[i],
-            mass: self.mass[i],
-            r_eq: self.r_eq[i],
-            r_bound: self.r_bound[i],
         }
     }
 
@@ -314,10 +366,10 @@ impl World {
     /// Advances one time step.
     pub fn step(&mut self) {
         let scheme = self.params.integrator;
-        for i in 0..self.len() {
-            predict(scheme, &mut self.gx[i]);
-            predict(scheme, &mut self.gy[i]);
-            predict(scheme, &mut self.gp[i]);
+        for [x, y, p] in &mut self.g {
+            predict(scheme, x);
+            predict(scheme, y);
+            predict(scheme, p);
         }
         self.update_kinematics();
         if self.neighbors.needs_rebuild(&self.pos) {
@@ -326,17 +378,20 @@ impl World {
                 Self::beam_between(s, a, i, j)
             });
         }
-        self.force.fill(Vec2::zeros());
-        self.torque.fill(0.0);
+        self.load.fill(Load {
+            f: Vec2::zeros(),
+            t: 0.0,
+        });
         self.beam_forces();
         self.contact_forces();
         self.plate_forces();
         let h = 0.5 * self.dt * self.dt;
-        for i in 0..self.len() {
-            let a = self.force[i] / self.mass[i];
-            correct(scheme, &mut self.gx[i], a.x, h);
-            correct(scheme, &mut self.gy[i], a.y, h);
-            correct(scheme, &mut self.gp[i], self.torque[i] / self.inertia[i], h);
+        let statics = self.mass.iter().zip(&self.inertia);
+        for (([x, y, p], l), (m, inertia)) in self.g.iter_mut().zip(&self.load).zip(statics) {
+            let a = l.f / *m;
+            correct(scheme, x, a.x, h);
+            correct(scheme, y, a.y, h);
+            correct(scheme, p, l.t / *inertia, h);
         }
         self.step += 1;
         self.t = self.step as f64 * self.dt;
@@ -348,14 +403,15 @@ impl World {
         let eb = p.beam_modulus;
         let theta_th = p.theta_th.to_radians();
         let gamma = p.beam_damping;
-        for (k, b) in self.disc.beams.iter().enumerate() {
-            if self.broken[k] {
+        for (k, (b, broken)) in self.disc.beams.iter().zip(&mut self.broken).enumerate() {
+            if *broken {
                 continue;
             }
             let (i, j) = (b.i as usize, b.j as usize);
-            let load = beam_load(b, self.pos[j] - self.pos[i], self.rot[i], self.rot[j], eb);
+            let (ri, rj) = (&self.rec[i], &self.rec[j]);
+            let load = beam_load(b, rj.x - ri.x, ri.rot, rj.rot, eb);
             if p.breaking && break_measure(&load, p.eps_th, theta_th, p.tension_only) >= 1.0 {
-                self.broken[k] = true;
+                *broken = true;
                 self.e_broken += beam_energy(b, &load, eb);
                 self.breaks.push(Break {
                     beam: k as u32,
@@ -368,14 +424,14 @@ impl World {
             }
             let mut f = load.force_i;
             if gamma > 0.0 {
-                let m_eff = self.mass[i] * self.mass[j] / (self.mass[i] + self.mass[j]);
-                let rel = (self.vel[j] - self.vel[i]).dot(&load.e_t);
+                let m_eff = ri.mass * rj.mass / (ri.mass + rj.mass);
+                let rel = (rj.v - ri.v).dot(&load.e_t);
                 f += load.e_t * (gamma * m_eff * rel);
             }
-            self.force[i] += f;
-            self.force[j] -= f;
-            self.torque[i] += load.torque_i;
-            self.torque[j] += load.torque_j;
+            self.load[i].f += f;
+            self.load[j].f -= f;
+            self.load[i].t += load.torque_i;
+            self.load[j].t += load.torque_j;
         }
     }
 
@@ -385,30 +441,31 @@ impl World {
         let Some(mut clip) = self.clip.take() else {
             return;
         };
-        for k in 0..self.neighbors.pairs.len() {
-            let pair = self.neighbors.pairs[k];
+        let (rec, verts) = (&self.rec, &self.verts);
+        for pair in &mut self.neighbors.pairs {
             let (i, j) = (pair.i as usize, pair.j as usize);
-            let reach = self.r_bound[i] + self.r_bound[j];
+            let (ri, rj) = (&rec[i], &rec[j]);
+            let reach = ri.r_bound + rj.r_bound;
             let mut state = pair.state;
-            if (self.pos[j] - self.pos[i]).norm_squared() >= reach * reach {
+            if (rj.x - ri.x).norm_squared() >= reach * reach {
                 if state.spring != 0.0 {
-                    self.neighbors.pairs[k].state.spring = 0.0;
+                    pair.state.spring = 0.0;
                 }
                 continue;
             }
             let bonded = pair.beam != NO_BEAM && !self.broken[pair.beam as usize];
-            let (a, b) = (self.body(i), self.body(j));
+            let (a, b) = (body(ri, verts), body(rj, verts));
             if state.edge == NO_EDGE {
                 state.edge = facing_edge(b.verts, a.x);
             }
             let hit = polygon_contact(&self.law, &a, &b, &mut state, !bonded, &mut clip);
-            self.neighbors.pairs[k].state = state;
+            pair.state = state;
             if let Some(c) = hit {
                 let f = c.force_j;
-                self.force[j] += f;
-                self.force[i] -= f;
-                self.torque[j] += cross(c.point - self.pos[j], f);
-                self.torque[i] -= cross(c.point - self.pos[i], f);
+                self.load[j].f += f;
+                self.load[i].f -= f;
+                self.load[j].t += cross(c.point - rj.x, f);
+                self.load[i].t -= cross(c.point - ri.x, f);
             }
         }
         self.clip = Some(clip);
@@ -418,14 +475,14 @@ impl World {
         let (ep, gp) = (self.params.plate_modulus, self.params.plate_damping);
         let mut total = 0.0;
         let mut touching = false;
-        for i in 0..self.len() {
-            if self.pos[i].y - self.r_bound[i] >= 0.0 {
+        for (r, l) in self.rec.iter().zip(&mut self.load) {
+            if r.x.y - r.r_bound >= 0.0 {
                 continue;
             }
-            if let Some((f, c, _)) = plate_contact(&self.body(i), ep, gp) {
+            if let Some((f, c, _)) = plate_contact(&body(r, &self.verts), ep, gp) {
                 touching = true;
-                self.force[i].y += f;
-                self.torque[i] += (c.x - self.pos[i].x) * f;
+                l.f.y += f;
+                l.t += (c.x - r.x.x) * f;
                 total += f;
             }
         }
@@ -475,13 +532,16 @@ impl World {
             if self.broken[k] {
                 continue;
             }
-            let (i, j) = (b.i as usize, b.j as usize);
-            let load = beam_load(b, self.pos[j] - self.pos[i], self.rot[i], self.rot[j], eb);
+            let (ri, rj) = (&self.rec[b.i as usize], &self.rec[b.j as usize]);
+            let load = beam_load(b, rj.x - ri.x, ri.rot, rj.rot, eb);
             e.beams += beam_energy(b, &load, eb);
         }
         for k in 0..self.neighbors.pairs.len() {
             let pair = self.neighbors.pairs[k];
-            let (a, b) = (self.body(pair.i as usize), self.body(pair.j as usize));
+            let (a, b) = (
+                body(&self.rec[pair.i as usize], &self.verts),
+                body(&self.rec[pair.j as usize], &self.verts),
+            );
             let mut state = pair.state;
             state.edge = 0;
             let law = ContactLaw {
@@ -497,8 +557,8 @@ impl World {
             }
         }
         for i in 0..self.len() {
-            if let Some((_, _, area)) = plate_contact(&self.body(i), self.params.plate_modulus, 0.0)
-            {
+            let b = body(&self.rec[i], &self.verts);
+            if let Some((_, _, area)) = plate_contact(&b, self.params.plate_modulus, 0.0) {
                 let w = 2.0 * self.r_bound[i];
                 e.plate += self.params.plate_modulus * area * area / (2.0 * self.r_eq[i] * w);
             }
