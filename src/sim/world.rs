@@ -106,7 +106,7 @@ pub struct World {
     omega: Vec<f64>,
     rec: Vec<Rec>,
     verts: Vec<Vec2>,
-    // Accumulated loads.
+    // Accumulated loads (zero between steps).
     load: Vec<Load>,
     // Beams.
     broken: Vec<bool>,
@@ -378,20 +378,21 @@ impl World {
                 Self::beam_between(s, a, i, j)
             });
         }
-        self.load.fill(Load {
-            f: Vec2::zeros(),
-            t: 0.0,
-        });
         self.beam_forces();
         self.contact_forces();
         self.plate_forces();
         let h = 0.5 * self.dt * self.dt;
+        // The loads, once used, are cleared for the next step.
         let statics = self.mass.iter().zip(&self.inertia);
-        for (([x, y, p], l), (m, inertia)) in self.g.iter_mut().zip(&self.load).zip(statics) {
+        for (([x, y, p], l), (m, inertia)) in self.g.iter_mut().zip(&mut self.load).zip(statics) {
             let a = l.f / *m;
             correct(scheme, x, a.x, h);
             correct(scheme, y, a.y, h);
             correct(scheme, p, l.t / *inertia, h);
+            *l = Load {
+                f: Vec2::zeros(),
+                t: 0.0,
+            };
         }
         self.step += 1;
         self.t = self.step as f64 * self.dt;
