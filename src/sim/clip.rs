@@ -59,6 +59,7 @@ impl ClipOutput {
 
     /// The two boundary crossings farthest apart (the contact line S1 S2), if there
     /// are at least two.
+    #[inline]
     pub fn contact_line(&self) -> Option<(Vec2, Vec2)> {
         let n = self.n.min(MAX_CLIP);
         let (pts, flags) = (&self.pts[..n], &self.flags[..n]);
@@ -81,7 +82,14 @@ impl ClipOutput {
         if count < 2 {
             return None;
         }
-        // Rare: more than two crossings; take the pair farthest apart.
+        self.farthest_crossings()
+    }
+
+    /// The pair of crossings farthest apart (more than two crossings: rare).
+    #[inline(never)]
+    fn farthest_crossings(&self) -> Option<(Vec2, Vec2)> {
+        let n = self.n.min(MAX_CLIP);
+        let (pts, flags) = (&self.pts[..n], &self.flags[..n]);
         let mut best = (0.0, Vec2::zeros(), Vec2::zeros());
         for a in 0..n {
             if flags[a] & CROSSING == 0 {
