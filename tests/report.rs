@@ -327,7 +327,10 @@ fn report_of_a_tiny_campaign_has_every_file_and_key() {
     assert!(md.contains("84 finished runs of 84 jobs"), "{md}");
     assert!(md.contains("Every job of the campaign is done."));
     assert!(md.contains("## Collapse onto v_n\n"), "{md}");
-    assert!(md.contains("## Plate-force peak and kinetic-energy minimum\n"), "{md}");
+    assert!(
+        md.contains("## Plate-force peak and kinetic-energy minimum\n"),
+        "{md}"
+    );
     assert!(md.contains("CSV: `vn_collapse.csv`") && md.contains("CSV: `plate_timing.csv`"));
     let model = format!("model version {}", shatter::sim::MODEL_VERSION);
     assert!(md.contains("code version `") && md.contains(&model), "{md}");
