@@ -11,7 +11,7 @@ use super::SimError;
 
 /// Version of the model: bumped whenever a change alters the results of a job, so that
 /// results of older models get other job keys and are never mixed in.
-pub const MODEL_VERSION: u32 = 2;
+pub const MODEL_VERSION: u32 = 3;
 
 /// Time-integration scheme.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -52,9 +52,11 @@ pub struct Params {
     pub beam_modulus: f64,
     /// Stiffness E_p of the plate contact, dyn/cm^2 (default: 1e11).
     pub plate_modulus: f64,
-    /// Breaking threshold of the axial strain, dimensionless (default: 0.006).
+    /// Breaking threshold of the axial strain, dimensionless (default: 0.022; see the
+    /// calibration in reports/PAPER.md).
     pub eps_th: f64,
-    /// Breaking threshold of the end rotation, degrees (default: 3).
+    /// Breaking threshold of the end rotation, degrees (default: 0.55; see the
+    /// calibration in reports/PAPER.md).
     pub theta_th: f64,
     /// Only stretching (eps > 0) counts towards the strain term of the breaking rule
     /// (default: true, the papers' variant).
@@ -110,8 +112,8 @@ impl Default for Params {
             young_modulus: 1e10,
             beam_modulus: 1e10,
             plate_modulus: 1e11,
-            eps_th: 0.006,
-            theta_th: 3.0,
+            eps_th: 0.022,
+            theta_th: 0.55,
             tension_only: true,
             breaking: true,
             friction: 0.3,
