@@ -73,7 +73,8 @@ impl Default for LocateOptions {
 pub struct Location {
     /// Impact speed of the feature (cm/s).
     pub v0: f64,
-    /// Bootstrap standard error of `v0` (cm/s).
+    /// Bootstrap standard error of `v0` (cm/s); NaN when a grid point has a single
+    /// value (one seed), which the resampling cannot move.
     pub v0_err: f64,
     /// Bootstrap replicates attempted.
     pub replicates: usize,
@@ -134,9 +135,12 @@ pub fn locate(grid: &[GridPoint], feature: Feature, opts: &LocateOptions) -> Res
             .ok()
             .map(|t| vec![to_v0(t)])
     })?;
+    // A grid point with a single value cannot move under the resampling: the spread
+    // would understate the error (zero with one seed everywhere), so there is none.
+    let covered = grid.iter().all(|g| g.values.len() >= 2);
     Ok(Location {
         v0: to_v0(best),
-        v0_err: spread.std[0],
+        v0_err: if covered { spread.std[0] } else { f64::NAN },
         replicates: spread.replicates,
         failed: spread.failed,
     })
@@ -263,7 +267,7 @@ pub struct CriticalPoint {
     pub method: CriticalMethod,
     /// Critical impact speed (cm/s).
     pub v0_c: f64,
-    /// Its bootstrap standard error (cm/s).
+    /// Its bootstrap standard error (cm/s); NaN when a grid point has one seed.
     pub v0_c_err: f64,
     /// Critical normal speed v_n = v0_c sin(theta) (cm/s).
     pub vn_c: f64,
@@ -426,8 +430,11 @@ mod tests {
         assert!((c.v0_c - 437.0).abs() < 1e-9, "{c:?}");
         assert!((c.vn_c - 437.0 * 60f64.to_radians().sin()).abs() < 1e-9);
         assert!((c.specific_energy_c - 0.5 * 437.0 * 437.0).abs() < 1e-6);
-        // One seed per point: the bootstrap cannot move it.
-        assert_eq!(c.v0_c_err, 0.0);
+        // One seed per point: the bootstrap cannot move it, so there is no error.
+        assert!(
+            c.v0_c_err.is_nan() && c.specific_energy_c_err.is_nan(),
+            "{c:?}"
+        );
     }
 
     #[test]

@@ -481,14 +481,19 @@ fn fit_group(
             .collect()
     };
     let (nf, damage) = match &primary {
-        Ok(c) => (
-            Ok(fit_log_linear(
-                &obs(|r| r.n_fragments as f64),
-                c.vn_c,
-                c.vn_c_err,
-            )),
-            Ok(fit_log_linear(&obs(|r| r.damage_ratio), c.vn_c, c.vn_c_err)),
-        ),
+        Ok(c) => {
+            // Without an error on v_c (a single seed somewhere), the fits carry
+            // their own errors only.
+            let vc_err = if c.vn_c_err.is_nan() { 0.0 } else { c.vn_c_err };
+            (
+                Ok(fit_log_linear(
+                    &obs(|r| r.n_fragments as f64),
+                    c.vn_c,
+                    vc_err,
+                )),
+                Ok(fit_log_linear(&obs(|r| r.damage_ratio), c.vn_c, vc_err)),
+            )
+        }
         Err(e) => (Err(e.clone()), Err(e.clone())),
     };
     let tau = match &primary {

@@ -348,7 +348,11 @@ pub fn critical_table(fits: &Fits) -> Table {
                     Cell::Est(c.vn_c, Some(c.vn_c_err)),
                     Cell::Est(c.specific_energy_c, Some(c.specific_energy_c_err)),
                     Cell::Int(c.runs as i64),
-                    Cell::Text(String::new()),
+                    Cell::Text(if c.v0_c_err.is_nan() {
+                        "no error: a grid point has a single seed".into()
+                    } else {
+                        String::new()
+                    }),
                 ],
                 Err(e) => vec![
                     Cell::Missing,
