@@ -210,3 +210,36 @@ fn too_large_dt_is_refused() {
         Err(SimError::TimeStepTooLarge { .. })
     ));
 }
+
+#[test]
+fn on_the_frictionless_plate_only_the_normal_speed_counts() {
+    // No force of the model depends on the common x-velocity (the plate has no
+    // friction; contacts, damping and beams see relative velocities only), so an
+    // oblique impact is the normal one at v_n = v0 sin(theta), carried sideways:
+    // the same beams break and the same fragments form (to rounding).
+    let vn = 600.0;
+    let normal = run(5.0, vn, 2, &[]);
+    for theta in ["60", "45"] {
+        let th: f64 = theta.parse().unwrap();
+        let v0 = vn / th.to_radians().sin();
+        let oblique = run(5.0, v0, 2, &[("theta", theta)]);
+        assert_eq!(oblique.n_broken, normal.n_broken, "theta {theta}");
+        assert_eq!(oblique.n_fragments, normal.n_fragments, "theta {theta}");
+        let rel = |a: f64, b: f64| (a - b).abs() / b.abs().max(1e-300);
+        assert!(rel(oblique.m_max, normal.m_max) < 1e-9, "theta {theta}");
+        assert!(
+            rel(oblique.plate_force_max, normal.plate_force_max) < 1e-6,
+            "theta {theta}: {} vs {}",
+            oblique.plate_force_max,
+            normal.plate_force_max
+        );
+        // The fragments move like the normal ones plus v0 cos(theta) sideways.
+        let vx = v0 * th.to_radians().cos();
+        let p_x: f64 = oblique.fragments.iter().map(|f| f.mass * f.vx).sum();
+        assert!(
+            rel(p_x, oblique.m_total * vx) < 1e-9,
+            "theta {theta}: {p_x}"
+        );
+    }
+    assert!(normal.n_broken > 0);
+}
