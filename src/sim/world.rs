@@ -98,12 +98,10 @@ pub struct World {
     local: Vec<Vec2>,
     // Per polygon, dynamic: scaled derivatives of x, y, psi.
     g: Vec<[Dof; 3]>,
-    // Kinematics of the current (predicted) state; `rec` holds them again, with the
-    // static data, for the force loops.
+    // Kinematics of the current state: the velocities live in `rec` only; `pos`
+    // (for the neighbour list) and `psi` (for snapshots) are kept contiguous.
     pos: Vec<Vec2>,
-    vel: Vec<Vec2>,
     psi: Vec<f64>,
-    omega: Vec<f64>,
     rec: Vec<Rec>,
     verts: Vec<Vec2>,
     // Accumulated loads (zero between steps).
@@ -257,9 +255,7 @@ impl World {
             local,
             g,
             pos: vec![Vec2::zeros(); n],
-            vel: vec![Vec2::zeros(); n],
             psi: vec![0.0; n],
-            omega: vec![0.0; n],
             rec,
             load: vec![
                 Load {
@@ -314,19 +310,18 @@ impl World {
         self.update_kinematics();
     }
 
-    /// Copies positions and velocities out of the integrator state, leaving the
-    /// rotations and world vertices stale: what the end of a step needs (the
+    /// Copies positions and velocities out of the integrator state (into `pos`,
+    /// `psi` and the records), leaving the rotations and world vertices stale: what the end of a step needs (the
     /// observables read positions and velocities; the next step's forces start from
     /// its own [`World::update_kinematics`]).
     fn update_velocities(&mut self) {
         let inv_dt = 1.0 / self.dt;
-        let out = self.pos.iter_mut().zip(&mut self.vel);
-        let out = out.zip(self.psi.iter_mut().zip(&mut self.omega));
-        for ([x, y, p], ((pos, vel), (psi, omega))) in self.g.iter().zip(out) {
-            *pos = Vec2::new(x[0], y[0]);
-            *vel = Vec2::new(x[1] * inv_dt, y[1] * inv_dt);
+        let out = self.pos.iter_mut().zip(&mut self.psi);
+        for (([x, y, p], r), (pos, psi)) in self.g.iter().zip(&mut self.rec).zip(out) {
+            let c = Vec2::new(x[0], y[0]);
+            *pos = c;
             *psi = p[0];
-            *omega = p[1] * inv_dt;
+            (r.x, r.v, r.omega) = (c, Vec2::new(x[1] * inv_dt, y[1] * inv_dt), p[1] * inv_dt);
         }
     }
 
@@ -334,18 +329,13 @@ impl World {
     /// integrator state.
     fn update_kinematics(&mut self) {
         let inv_dt = 1.0 / self.dt;
-        let out = self.pos.iter_mut().zip(&mut self.vel);
-        let out = out.zip(self.psi.iter_mut().zip(&mut self.omega));
-        for (([x, y, p], r), ((pos, vel), (psi, omega))) in
-            self.g.iter().zip(&mut self.rec).zip(out)
-        {
+        let out = self.pos.iter_mut().zip(&mut self.psi);
+        for (([x, y, p], r), (pos, psi)) in self.g.iter().zip(&mut self.rec).zip(out) {
             let c = Vec2::new(x[0], y[0]);
             let v = Vec2::new(x[1] * inv_dt, y[1] * inv_dt);
             let w = p[1] * inv_dt;
             *pos = c;
-            *vel = v;
             *psi = p[0];
-            *omega = w;
             let (s, co) = p[0].sin_cos();
             (r.x, r.v, r.omega, r.rot) = (c, v, w, (co, s));
             let (a, b) = (r.verts.0 as usize, r.verts.1 as usize);
@@ -495,18 +485,18 @@ impl World {
     pub fn kinetic_energy(&self) -> f64 {
         let mut e = 0.0;
         for i in 0..self.len() {
-            e +=
-                self.mass[i] * self.vel[i].norm_squared() + self.inertia[i] * self.omega[i].powi(2);
+            let r = &self.rec[i];
+            e += self.mass[i] * r.v.norm_squared() + self.inertia[i] * r.omega.powi(2);
         }
         0.5 * e
     }
 
     /// Total linear momentum, g cm/s.
     pub fn momentum(&self) -> Vec2 {
-        self.vel
+        self.rec
             .iter()
             .zip(&self.mass)
-            .map(|(v, m)| v * *m)
+            .map(|(r, m)| r.v * *m)
             .fold(Vec2::zeros(), |a, b| a + b)
     }
 
@@ -514,8 +504,8 @@ impl World {
     pub fn angular_momentum(&self) -> f64 {
         (0..self.len())
             .map(|i| {
-                let (x, v) = (self.pos[i], self.vel[i]);
-                self.mass[i] * (x.x * v.y - x.y * v.x) + self.inertia[i] * self.omega[i]
+                let (x, v) = (self.pos[i], self.rec[i].v);
+                self.mass[i] * (x.x * v.y - x.y * v.x) + self.inertia[i] * self.rec[i].omega
             })
             .sum()
     }
@@ -570,8 +560,11 @@ impl World {
     /// Whether the state is finite.
     pub fn is_finite(&self) -> bool {
         self.pos.iter().all(|p| p.x.is_finite() && p.y.is_finite())
-            && self.vel.iter().all(|v| v.x.is_finite() && v.y.is_finite())
-            && self.omega.iter().all(|w| w.is_finite())
+            && self
+                .rec
+                .iter()
+                .all(|r| r.v.x.is_finite() && r.v.y.is_finite())
+            && self.rec.iter().all(|r| r.omega.is_finite())
     }
 
     /// Which beams are broken.
@@ -680,7 +673,7 @@ pub fn simulate(params: &Params, opts: &RunOptions) -> Result<RunResult, SimErro
     // Observables.
     let labels = label_fragments(&w.mass, &w.disc.beams, &w.broken);
     let pos: Vec<[f64; 2]> = w.pos.iter().map(|p| [p.x, p.y]).collect();
-    let vel: Vec<[f64; 2]> = w.vel.iter().map(|v| [v.x, v.y]).collect();
+    let vel: Vec<[f64; 2]> = w.rec.iter().map(|r| [r.v.x, r.v.y]).collect();
     let fragments = fragment_table(&labels, &w.mass, &pos, &vel);
     let m_max = fragments.first().map_or(0.0, |f| f.mass);
     let m_2nd = fragments.get(1).map_or(0.0, |f| f.mass);
