@@ -31,12 +31,16 @@ fn sigkill_at_random_moments_loses_and_duplicates_nothing() {
         | 1;
     eprintln!("kill-moment seed: {seed}");
     let mut rng = Rng(seed);
-    // Up to KILLS rounds: start a run, SIGKILL it at a random moment (unless it ends
-    // first); then one run to the end, however slow the machine.
+    // KILLS rounds: start a run and SIGKILL it a random moment after it has finished
+    // 1 to 4 more jobs (so the kills land however fast the machine is: a wall-clock
+    // deadline let CI finish 40 jobs within two rounds); then one run to the end.
     const KILLS: usize = 6;
+    let path = d.path("r.sqlite");
     let mut kills = 0;
     let mut finished = false;
     while kills < KILLS && !finished {
+        let target = done_so_far(&path) + 1 + rng.below(4) as i64;
+        let extra = Duration::from_millis(rng.below(40));
         // Reaped either by `try_wait` (it finished) or by `wait` after the kill.
         #[allow(clippy::zombie_processes)]
         let mut child = bin()
@@ -46,21 +50,31 @@ fn sigkill_at_random_moments_loses_and_duplicates_nothing() {
             .stderr(std::process::Stdio::null())
             .spawn()
             .unwrap();
-        let deadline = Instant::now() + Duration::from_millis(150 + rng.below(600));
-        while Instant::now() < deadline && !finished {
+        // A stuck run is killed anyway after this long (and the test goes on).
+        let give_up = Instant::now() + Duration::from_secs(120);
+        let mut kill_at: Option<Instant> = None;
+        while !finished {
             if let Some(status) = child.try_wait().unwrap() {
                 assert!(status.success(), "run failed: {status}");
                 finished = true;
+                break;
             }
-            std::thread::sleep(Duration::from_millis(5));
+            let now = Instant::now();
+            if kill_at.is_none() && (done_so_far(&path) >= target || now > give_up) {
+                kill_at = Some(now + extra);
+            }
+            if kill_at.is_some_and(|t| now >= t) {
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(2));
         }
         if !finished {
             child.kill().unwrap(); // SIGKILL
             child.wait().unwrap();
             kills += 1;
-            if d.path("r.sqlite").exists() {
+            if path.exists() {
                 // Between kills the store is always consistent, bar jobs left running.
-                let c = db(&d.path("r.sqlite"));
+                let c = db(&path);
                 let done = int(&c, "SELECT count(*) FROM jobs WHERE status = 'done'");
                 assert_eq!(done, int(&c, "SELECT count(*) FROM runs"));
             }
@@ -68,12 +82,11 @@ fn sigkill_at_random_moments_loses_and_duplicates_nothing() {
     }
     assert!(
         kills >= 3,
-        "only {kills} kills: make the jobs slower or the waits shorter"
+        "only {kills} kills before the campaign finished"
     );
     if !finished {
         d.ok(&["run", spec, "--db", "r.sqlite", "--jobs", "2"]);
     }
-    let path = d.path("r.sqlite");
     check_consistent(&path);
     let c = db(&path);
     assert_eq!(
@@ -90,4 +103,21 @@ fn sigkill_at_random_moments_loses_and_duplicates_nothing() {
     // A finished campaign runs nothing more.
     let out = d.ok(&["run", spec, "--db", "r.sqlite"]);
     assert!(out.contains("0 done, 0 failed"), "{out}");
+}
+
+/// Jobs done so far in the store at `path` (0 while it is not yet there or not yet
+/// set up by the run).
+fn done_so_far(path: &std::path::Path) -> i64 {
+    if !path.exists() {
+        return 0;
+    }
+    let Ok(c) =
+        rusqlite::Connection::open_with_flags(path, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
+    else {
+        return 0;
+    };
+    c.query_row("SELECT count(*) FROM jobs WHERE status = 'done'", [], |r| {
+        r.get(0)
+    })
+    .unwrap_or(0)
 }

@@ -25,8 +25,8 @@ fn sigint_exits_130_and_releases_jobs() {
     let path = d.path("i.sqlite");
     let mut waited = 0;
     loop {
-        std::thread::sleep(Duration::from_millis(50));
-        waited += 50;
+        std::thread::sleep(Duration::from_millis(5));
+        waited += 5;
         assert!(waited < 60_000, "no job finished");
         if path.exists() {
             let c = db(&path);
