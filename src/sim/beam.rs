@@ -35,6 +35,30 @@ pub struct BeamLoad {
     pub e_t: Vec2,
 }
 
+/// The stiffness constants of one beam for a modulus `E_b`: computed once per run, so
+/// that the step loop does not divide by `l0` again.
+#[derive(Debug, Clone, Copy)]
+pub struct BeamStiffness {
+    /// Axial stiffness `E_b w`, dyn/cm (force per unit strain, per cm of thickness).
+    pub axial: f64,
+    /// Bending stiffness `E_b I / l0`, dyn cm (per cm of thickness).
+    pub bend: f64,
+    /// `6 E_b I / l0`, dyn cm: the transverse force times `l` per unit end rotation.
+    pub shear: f64,
+}
+
+impl BeamStiffness {
+    /// The constants of beam `b` for modulus `E_b`, dyn/cm^2.
+    pub fn new(b: &Beam, modulus: f64) -> Self {
+        let bend = modulus * b.inertia / b.l0;
+        BeamStiffness {
+            axial: modulus * b.width,
+            bend,
+            shear: 6.0 * bend,
+        }
+    }
+}
+
 /// Angle from unit vector `a` to unit vector `b`, rad, in (-pi, pi]. Intact beams
 /// turn by a few degrees at most, so the common case is a short odd series of atan
 /// (|x| < 0.1: error below 1e-12); larger angles go to `atan2`.
@@ -51,17 +75,17 @@ fn angle_between(a: Vec2, b: Vec2) -> f64 {
     }
 }
 
-/// Evaluates beam `b`. `d` = x_j - x_i, cm; `rot_i`, `rot_j` = (cos, sin) of the
-/// body rotations since the start; `modulus` E_b, dyn/cm^2.
+/// Evaluates beam `b` with stiffness `k`. `d` = x_j - x_i, cm; `rot_i`, `rot_j` =
+/// (cos, sin) of the body rotations since the start.
 #[inline(always)]
 pub fn beam_load(
     b: &Beam,
+    k: &BeamStiffness,
     d: Vec2,
     rot_i: (f64, f64),
     rot_j: (f64, f64),
-    modulus: f64,
 ) -> BeamLoad {
-    let (l0, width, inertia) = (b.l0, b.width, b.inertia);
+    let l0 = b.l0;
     let l = d.norm();
     let e_t = d / l;
     let e_n = Vec2::new(-e_t.y, e_t.x);
@@ -71,9 +95,9 @@ pub fn beam_load(
     let theta_i = angle_between(e_t, turn(rot_i));
     let theta_j = angle_between(e_t, turn(rot_j));
     let eps = (l - l0) / l0;
-    let k_bend = modulus * inertia / l0;
-    let axial = modulus * width * eps;
-    let shear = 6.0 * k_bend / l * (theta_i + theta_j);
+    let k_bend = k.bend;
+    let axial = k.axial * eps;
+    let shear = k.shear / l * (theta_i + theta_j);
     BeamLoad {
         eps,
         theta_i,
@@ -90,6 +114,15 @@ pub fn beam_energy(b: &Beam, load: &BeamLoad, modulus: f64) -> f64 {
     let (x, y) = (load.theta_i, load.theta_j);
     0.5 * modulus * b.width * b.l0 * load.eps * load.eps
         + modulus * b.inertia / b.l0 * (2.0 * x * x + 2.0 * x * y + 2.0 * y * y)
+}
+
+/// Whether `load` may reach the breaking criterion of [`break_measure`], with
+/// `half_eps_th` = eps_th / 2 and `half_theta_th` = theta_th / 2, rad: false only when
+/// |eps| and both |theta| are below half their thresholds, where the measure is below
+/// 3/4. A cheap test without divisions that never changes the outcome.
+#[inline(always)]
+pub fn may_break(load: &BeamLoad, half_eps_th: f64, half_theta_th: f64) -> bool {
+    load.eps.abs() >= half_eps_th || load.theta_i.abs().max(load.theta_j.abs()) >= half_theta_th
 }
 
 /// The breaking criterion `(eps/eps_th)^2 + max(|theta_i|, |theta_j|)/theta_th`; the
@@ -129,7 +162,8 @@ mod tests {
     }
 
     fn load(d: Vec2, pi: f64, pj: f64) -> BeamLoad {
-        beam_load(&beam(Vec2::new(1.0, 0.0), 1.0), d, rot(pi), rot(pj), E)
+        let b = beam(Vec2::new(1.0, 0.0), 1.0);
+        beam_load(&b, &BeamStiffness::new(&b, E), d, rot(pi), rot(pj))
     }
 
     #[test]
@@ -170,10 +204,10 @@ mod tests {
         let xj = Vec2::new(1.05, 0.3);
         let (pi, pj) = (0.01, -0.02);
         let f = |xi: Vec2, xj: Vec2, pi: f64, pj: f64| {
-            let b = beam_load(&bm, xj - xi, rot(pi), rot(pj), E);
+            let b = beam_load(&bm, &BeamStiffness::new(&bm, E), xj - xi, rot(pi), rot(pj));
             beam_energy(&bm, &b, E)
         };
-        let b = beam_load(&bm, xj - xi, rot(pi), rot(pj), E);
+        let b = beam_load(&bm, &BeamStiffness::new(&bm, E), xj - xi, rot(pi), rot(pj));
         let h = 1e-7;
         let gx = (f(xi + Vec2::new(h, 0.0), xj, pi, pj) - f(xi - Vec2::new(h, 0.0), xj, pi, pj))
             / (2.0 * h);
@@ -208,6 +242,35 @@ mod tests {
         assert!((break_measure(&c, 0.004, th, false) - 1.0).abs() < 1e-9);
         let r = load(Vec2::new(1.0, 0.0), 0.5 * th, 0.0);
         assert!((break_measure(&r, 0.004, th, true) - 0.5).abs() < 1e-9);
+    }
+
+    #[test]
+    fn may_break_is_false_only_well_below_the_criterion() {
+        let th = 3f64.to_radians();
+        let (he, ht) = (0.002, 0.5 * th);
+        // Every strain and rotation below half the thresholds: measure < 3/4.
+        for k in 0..200 {
+            let f = k as f64 / 200.0;
+            for (dx, pi, pj) in [(f * 0.002, f * ht, -f * ht), (-f * 0.002, -f * ht, 0.0)] {
+                let b = load(Vec2::new(1.0 + dx, 0.0), pi, pj);
+                if !may_break(&b, he, ht) {
+                    assert!(break_measure(&b, 0.004, th, false) < 0.75 + 1e-12);
+                }
+            }
+        }
+        // At or above half a threshold it may break.
+        assert!(may_break(&load(Vec2::new(1.0021, 0.0), 0.0, 0.0), he, ht));
+        assert!(may_break(&load(Vec2::new(0.9979, 0.0), 0.0, 0.0), he, ht));
+        assert!(may_break(
+            &load(Vec2::new(1.0, 0.0), 0.0, 0.51 * th),
+            he,
+            ht
+        ));
+        assert!(!may_break(
+            &load(Vec2::new(1.0, 0.0), 0.0, 0.49 * th),
+            he,
+            ht
+        ));
     }
 
     #[test]

@@ -43,6 +43,33 @@ pub struct Body<'a> {
     pub r_bound: f64,
 }
 
+/// What the contact law needs of a pair that does not change during a run (computed
+/// once per neighbour-list rebuild, not every step).
+#[derive(Debug, Clone, Copy, Default)]
+pub struct PairConsts {
+    /// Contact length `L_c = 2 / (1/r_eq_i + 1/r_eq_j)`, cm.
+    pub l_c: f64,
+    /// Reduced mass `m_i m_j / (m_i + m_j)`, g.
+    pub m_eff: f64,
+}
+
+impl PairConsts {
+    /// The constants of the pair of polygons `a`, `b`.
+    #[inline]
+    pub fn of(a: &Body, b: &Body) -> Self {
+        PairConsts::new(a.r_eq, a.mass, b.r_eq, b.mass)
+    }
+
+    /// The constants of a pair from the radii of equal area, cm, and masses, g.
+    #[inline]
+    pub fn new(r_eq_a: f64, mass_a: f64, r_eq_b: f64, mass_b: f64) -> Self {
+        PairConsts {
+            l_c: 2.0 / (1.0 / r_eq_a + 1.0 / r_eq_b),
+            m_eff: mass_a * mass_b / (mass_a + mass_b),
+        }
+    }
+}
+
 /// Force of one contact.
 #[derive(Debug, Clone, Copy)]
 pub struct ContactForce {
@@ -119,14 +146,16 @@ pub struct PairState {
     pub edge: usize,
 }
 
-/// Contact of polygons i and j with the history `state` of the pair (updated);
-/// `friction_on` is false for a bonded pair (the beam carries shear); `clip` holds
-/// the clipping buffers. Returns None when they do not overlap.
+/// Contact of polygons i and j (constants `k`, see [`PairConsts::of`]) with the
+/// history `state` of the pair (updated); `friction_on` is false for a bonded pair
+/// (the beam carries shear); `clip` holds the clipping buffers. Returns None when
+/// they do not overlap.
 #[inline]
 pub fn polygon_contact(
     law: &ContactLaw,
     a: &Body,
     b: &Body,
+    k: &PairConsts,
     state: &mut PairState,
     friction_on: bool,
     clip: &mut (ClipOutput, ClipOutput),
@@ -173,12 +202,12 @@ pub fn polygon_contact(
         n = -n;
     }
     state.axis = n;
-    let l_c = 2.0 / (1.0 / a.r_eq + 1.0 / b.r_eq);
+    let l_c = k.l_c;
     let elastic = law.modulus * area / l_c;
     let va = a.v + perp(c - a.x) * a.omega;
     let vb = b.v + perp(c - b.x) * b.omega;
     let vrel = vb - va;
-    let m_eff = a.mass * b.mass / (a.mass + b.mass);
+    let m_eff = k.m_eff;
     let f_n = (elastic - law.damping * m_eff * vrel.dot(&n)).max(0.0);
     let mut force = n * f_n;
     if friction_on && law.friction > 0.0 {
@@ -275,7 +304,16 @@ mod tests {
         let (va, vb) = (square(xa, 1.0), square(xb, 1.0));
         let (a, b) = (body(&va, xa, Vec2::zeros()), body(&vb, xb, Vec2::zeros()));
         let mut st = state();
-        let f = polygon_contact(&law(), &a, &b, &mut st, true, &mut Default::default()).unwrap();
+        let f = polygon_contact(
+            &law(),
+            &a,
+            &b,
+            &PairConsts::of(&a, &b),
+            &mut st,
+            true,
+            &mut Default::default(),
+        )
+        .unwrap();
         let expected = 1e10 * 0.01 / a.r_eq;
         assert!(
             (f.force_j.x - expected).abs() < 1e-6 * expected,
@@ -296,14 +334,32 @@ mod tests {
         let mut l = law();
         l.damping = 1e5;
         let mut st = state();
-        let f = polygon_contact(&l, &a, &b, &mut st, true, &mut Default::default()).unwrap();
+        let f = polygon_contact(
+            &l,
+            &a,
+            &b,
+            &PairConsts::of(&a, &b),
+            &mut st,
+            true,
+            &mut Default::default(),
+        )
+        .unwrap();
         assert_eq!(f.force_j.x, 0.0);
         assert_eq!(f.force_j.y, 0.0);
         // Now no damping: friction opposes sliding and is capped by mu F_n.
         l.damping = 0.0;
         st.spring = 0.0;
         for _ in 0..1000 {
-            let f = polygon_contact(&l, &a, &b, &mut st, true, &mut Default::default()).unwrap();
+            let f = polygon_contact(
+                &l,
+                &a,
+                &b,
+                &PairConsts::of(&a, &b),
+                &mut st,
+                true,
+                &mut Default::default(),
+            )
+            .unwrap();
             assert!(f.force_j.y <= 0.0);
             assert!(f.force_j.y.abs() <= 0.3 * f.force_j.x * (1.0 + 1e-12));
         }

@@ -5,7 +5,7 @@
 //! carries over from one list to the next by a merge, and the order of force
 //! summation is deterministic.
 
-use super::contact::PairState;
+use super::contact::{PairConsts, PairState};
 use super::Vec2;
 
 /// Marks a pair without a beam.
@@ -20,6 +20,9 @@ pub struct Pair {
     pub j: u32,
     /// The beam joining them, or [`NO_BEAM`].
     pub beam: u32,
+    /// The pair's constants for the contact law (zero until the owner of the list
+    /// fills them in after a rebuild).
+    pub consts: PairConsts,
     /// Contact history; its facing edge is [`NO_EDGE`] until known (reset at every
     /// rebuild, since the polygons may have turned).
     pub state: PairState,
@@ -145,6 +148,7 @@ impl NeighborList {
                     i: i as u32,
                     j,
                     beam,
+                    consts: PairConsts::default(),
                     state: PairState {
                         spring: 0.0,
                         axis: d / d.norm(),

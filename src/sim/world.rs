@@ -7,9 +7,9 @@
 
 use std::time::Instant;
 
-use super::beam::{beam_energy, beam_load, break_measure};
+use super::beam::{beam_energy, beam_load, break_measure, may_break, BeamStiffness};
 use super::clip::{facing_edge, ClipOutput};
-use super::contact::{plate_contact, polygon_contact, Body, ContactLaw};
+use super::contact::{plate_contact, polygon_contact, Body, ContactLaw, PairConsts};
 use super::disc::Disc;
 use super::fragments::{fragment_table, label_fragments};
 use super::integrator::{correct, predict, Dof};
@@ -107,6 +107,7 @@ pub struct World {
     // Accumulated loads (zero between steps).
     load: Vec<Load>,
     // Beams.
+    stiffness: Vec<BeamStiffness>,
     broken: Vec<bool>,
     adj_start: Vec<u32>,
     adj: Vec<(u32, u32)>,
@@ -264,6 +265,11 @@ impl World {
                 };
                 n
             ],
+            stiffness: disc
+                .beams
+                .iter()
+                .map(|b| BeamStiffness::new(b, params.beam_modulus))
+                .collect(),
             broken: vec![false; disc.beams.len()],
             adj_start,
             adj,
@@ -367,6 +373,11 @@ impl World {
             self.neighbors.rebuild(&self.pos, &self.r_bound, |i, j| {
                 Self::beam_between(s, a, i, j)
             });
+            for pair in &mut self.neighbors.pairs {
+                let (i, j) = (pair.i as usize, pair.j as usize);
+                pair.consts =
+                    PairConsts::new(self.r_eq[i], self.mass[i], self.r_eq[j], self.mass[j]);
+            }
         }
         self.beam_forces();
         self.contact_forces();
@@ -393,15 +404,20 @@ impl World {
         let p = &self.params;
         let eb = p.beam_modulus;
         let theta_th = p.theta_th.to_radians();
+        let (half_eps, half_theta) = (0.5 * p.eps_th, 0.5 * theta_th);
         let gamma = p.beam_damping;
-        for (k, (b, broken)) in self.disc.beams.iter().zip(&mut self.broken).enumerate() {
+        let beams = self.disc.beams.iter().zip(&self.stiffness);
+        for (k, ((b, stiff), broken)) in beams.zip(&mut self.broken).enumerate() {
             if *broken {
                 continue;
             }
             let (i, j) = (b.i as usize, b.j as usize);
             let (ri, rj) = (&self.rec[i], &self.rec[j]);
-            let load = beam_load(b, rj.x - ri.x, ri.rot, rj.rot, eb);
-            if p.breaking && break_measure(&load, p.eps_th, theta_th, p.tension_only) >= 1.0 {
+            let load = beam_load(b, stiff, rj.x - ri.x, ri.rot, rj.rot);
+            if p.breaking
+                && may_break(&load, half_eps, half_theta)
+                && break_measure(&load, p.eps_th, theta_th, p.tension_only) >= 1.0
+            {
                 *broken = true;
                 self.e_broken += beam_energy(b, &load, eb);
                 self.breaks.push(Break {
@@ -449,7 +465,15 @@ impl World {
             if state.edge == NO_EDGE {
                 state.edge = facing_edge(b.verts, a.x);
             }
-            let hit = polygon_contact(&self.law, &a, &b, &mut state, !bonded, &mut clip);
+            let hit = polygon_contact(
+                &self.law,
+                &a,
+                &b,
+                &pair.consts,
+                &mut state,
+                !bonded,
+                &mut clip,
+            );
             pair.state = state;
             if let Some(c) = hit {
                 let f = c.force_j;
@@ -524,7 +548,7 @@ impl World {
                 continue;
             }
             let (ri, rj) = (&self.rec[b.i as usize], &self.rec[b.j as usize]);
-            let load = beam_load(b, rj.x - ri.x, ri.rot, rj.rot, eb);
+            let load = beam_load(b, &self.stiffness[k], rj.x - ri.x, ri.rot, rj.rot);
             e.beams += beam_energy(b, &load, eb);
         }
         for k in 0..self.neighbors.pairs.len() {
@@ -541,8 +565,9 @@ impl World {
                 with_energy: true,
                 ..self.law
             };
+            let k = PairConsts::of(&a, &b);
             if let Some(c) =
-                polygon_contact(&law, &a, &b, &mut state, false, &mut Default::default())
+                polygon_contact(&law, &a, &b, &k, &mut state, false, &mut Default::default())
             {
                 e.contacts += c.energy;
             }
