@@ -117,8 +117,11 @@ fn human_summary_and_pictures() {
     assert!(text.contains("fragments"), "{text}");
     let svg = std::fs::read_to_string(&pic).unwrap();
     assert!(svg.starts_with("<svg") && svg.trim_end().ends_with("</svg>"));
-    assert!(svg.matches("<polygon").count() > 30);
-    assert!(svg.contains("<line"), "cracks drawn");
+    assert!(
+        svg.matches('Z').count() > 30,
+        "every polygon a closed subpath"
+    );
+    assert!(svg.contains(r#"class="cracks""#), "cracks drawn");
     let n = std::fs::read_dir(&snaps).unwrap().count();
     assert_eq!(n, 2);
 }

@@ -1,6 +1,9 @@
 //! Crack-pattern pictures (SVG): the disc reassembled, every polygon at its initial
 //! place filled by fragment with the broken beams drawn as cracks (paper Figs. 2-3),
 //! and snapshots of the deformed disc at chosen times (paper Fig. 1).
+//!
+//! The pictures stay small (a 3 000-polygon disc is about 250 KB): coordinates to
+//! 0.1 px, the polygons of one fragment in one path, all cracks in another.
 
 use std::fmt::Write;
 
@@ -49,17 +52,31 @@ fn header(out: &mut String, w: f64, h: f64, title: &str) {
     let _ = writeln!(out, r#"<rect width="100%" height="100%" fill="white"/>"#);
 }
 
-fn polygon(out: &mut String, f: &Frame, pts: impl Iterator<Item = Vec2>, fill: &str) {
-    let mut d = String::new();
-    for p in pts {
-        let (x, y) = f.map(p);
-        let _ = write!(d, "{x:.2},{y:.2} ");
+/// The polygons, one path per fill colour (in the order the colours first appear),
+/// outlined in grey; `polys` gives each polygon's label and vertices.
+fn polygons<'a>(out: &mut String, f: &Frame, polys: impl Iterator<Item = (u32, &'a [Vec2])>) {
+    let mut paths: Vec<(u32, String)> = Vec::new();
+    for (label, pts) in polys {
+        let k = match paths.iter().position(|(l, _)| *l == label) {
+            Some(k) => k,
+            None => {
+                paths.push((label, String::new()));
+                paths.len() - 1
+            }
+        };
+        let d = &mut paths[k].1;
+        for (n, p) in pts.iter().enumerate() {
+            let (x, y) = f.map(*p);
+            let cmd = if n == 0 { "M" } else { "L" };
+            let _ = write!(d, "{cmd}{x:.1} {y:.1}");
+        }
+        d.push('Z');
     }
-    let _ = writeln!(
-        out,
-        r##"<polygon points="{}" fill="{fill}" stroke="#888" stroke-width="0.3"/>"##,
-        d.trim_end()
-    );
+    let _ = writeln!(out, r##"<g stroke="#888" stroke-width="0.3">"##);
+    for (label, d) in &paths {
+        let _ = writeln!(out, r#"<path fill="{}" d="{d}"/>"#, colour(*label));
+    }
+    out.push_str("</g>\n");
 }
 
 fn caption(out: &mut String, x: f64, y: f64, text: &str) {
@@ -78,21 +95,30 @@ pub fn reassembled(disc: &Disc, labels: &[u32], breaks: &[Break]) -> String {
     let f = Frame::new(c - Vec2::new(r, r) - pad, c + Vec2::new(r, r) + pad, 600.0);
     let mut out = String::new();
     header(&mut out, 600.0, f.height + 20.0, "disc reassembled");
-    for (i, p) in disc.polygons.iter().enumerate() {
-        let l = labels.get(i).copied().unwrap_or(0);
-        polygon(
-            &mut out,
-            &f,
-            p.local.iter().map(|v| v + p.center),
-            &colour(l),
-        );
-    }
+    let placed: Vec<Vec<Vec2>> = disc
+        .polygons
+        .iter()
+        .map(|p| p.local.iter().map(|v| v + p.center).collect())
+        .collect();
+    let label = |i: usize| labels.get(i).copied().unwrap_or(0);
+    polygons(
+        &mut out,
+        &f,
+        placed
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (label(i), p.as_slice())),
+    );
+    let mut d = String::new();
     for b in breaks {
         let e = disc.beams[b.beam as usize].edge;
         let ((x0, y0), (x1, y1)) = (f.map(e[0]), f.map(e[1]));
+        let _ = write!(d, "M{x0:.1} {y0:.1}L{x1:.1} {y1:.1}");
+    }
+    if !d.is_empty() {
         let _ = writeln!(
             out,
-            r#"<line x1="{x0:.2}" y1="{y0:.2}" x2="{x1:.2}" y2="{y1:.2}" stroke="black" stroke-width="1.5"/>"#
+            r#"<path class="cracks" fill="none" stroke="black" stroke-width="1.5" d="{d}"/>"#
         );
     }
     let nf = labels.iter().copied().max().map_or(0, |m| m + 1);
@@ -144,9 +170,14 @@ pub fn snapshot(disc: &Disc, s: &Snapshot) -> String {
         r##"<rect x="0" y="{y0:.2}" width="600" height="{:.2}" fill="#555"/>"##,
         (f.height - y0).max(2.0)
     );
-    for (i, pts) in placed.iter().enumerate() {
-        polygon(&mut out, &f, pts.iter().copied(), &colour(labels[i]));
-    }
+    polygons(
+        &mut out,
+        &f,
+        placed
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (labels[i], p.as_slice())),
+    );
     caption(
         &mut out,
         5.0,
@@ -155,4 +186,79 @@ pub fn snapshot(disc: &Disc, s: &Snapshot) -> String {
     );
     out.push_str("</svg>\n");
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::Params;
+
+    fn disc() -> Disc {
+        let p = Params {
+            radius: 4.0,
+            ..Params::default()
+        };
+        Disc::build(&p).unwrap()
+    }
+
+    #[test]
+    fn reassembled_draws_every_polygon_and_every_crack() {
+        let d = disc();
+        let breaks: Vec<Break> = (0..5u32)
+            .map(|k| Break {
+                beam: k,
+                i: d.beams[k as usize].i,
+                j: d.beams[k as usize].j,
+                t: 0.0,
+                step: 0,
+            })
+            .collect();
+        let labels = vec![0; d.polygons.len()];
+        let svg = reassembled(&d, &labels, &breaks);
+        assert!(svg.starts_with("<svg") && svg.ends_with("</svg>\n"));
+        assert_eq!(svg.matches("<g ").count(), svg.matches("</g>").count());
+        // One fragment: one polygon path, with a closed subpath per polygon.
+        let path = |svg: &str, key: &str| {
+            let line = svg.lines().find(|l| l.contains(key)).unwrap().to_string();
+            line.split(" d=\"")
+                .nth(1)
+                .unwrap()
+                .trim_end_matches("\"/>")
+                .to_string()
+        };
+        let polys = path(&svg, "<path fill=");
+        assert_eq!(polys.matches('Z').count(), d.polygons.len());
+        let n0 = d.polygons[0].local.len();
+        let first = polys.split('Z').next().unwrap();
+        assert_eq!(first.matches(['M', 'L']).count(), n0, "{first}");
+        // Every crack is one segment; coordinates inside the picture, to 0.1 px.
+        let cracks = path(&svg, "class=\"cracks\"");
+        assert_eq!(cracks.matches('M').count(), 5);
+        for c in cracks.split(['M', 'L', ' ']).filter(|c| !c.is_empty()) {
+            let v: f64 = c.parse().unwrap();
+            assert!((0.0..=620.0).contains(&v), "{v}");
+            assert_eq!(c.split_once('.').unwrap().1.len(), 1, "{c}");
+        }
+        // Two fragments: two paths.
+        let mut two = labels.clone();
+        two[0] = 1;
+        assert_eq!(reassembled(&d, &two, &[]).matches("<path fill=").count(), 2);
+    }
+
+    #[test]
+    fn snapshot_draws_the_plate_and_every_polygon() {
+        let d = disc();
+        let n = d.polygons.len();
+        let s = Snapshot {
+            t: 1e-3,
+            x: d.polygons.iter().map(|p| p.center.x).collect(),
+            y: d.polygons.iter().map(|p| p.center.y).collect(),
+            psi: vec![0.0; n],
+            broken: vec![],
+        };
+        let svg = snapshot(&d, &s);
+        assert_eq!(svg.matches('Z').count(), n);
+        assert_eq!(svg.matches("<g ").count(), svg.matches("</g>").count());
+        assert!(svg.contains(r##"fill="#555""##), "the plate");
+    }
 }
