@@ -52,11 +52,12 @@ fn header(out: &mut String, w: f64, h: f64, title: &str) {
     let _ = writeln!(out, r#"<rect width="100%" height="100%" fill="white"/>"#);
 }
 
-/// The polygons, one path per fill colour (in the order the colours first appear),
-/// outlined in grey; `polys` gives each polygon's label and vertices.
-fn polygons<'a>(out: &mut String, f: &Frame, polys: impl Iterator<Item = (u32, &'a [Vec2])>) {
+/// The polygons `placed` (their vertices), one path per fill colour (in the order the
+/// colours first appear), outlined in grey; `label(i)` is polygon i's fragment.
+fn polygons(out: &mut String, f: &Frame, placed: &[Vec<Vec2>], label: impl Fn(usize) -> u32) {
     let mut paths: Vec<(u32, String)> = Vec::new();
-    for (label, pts) in polys {
+    for (i, pts) in placed.iter().enumerate() {
+        let label = label(i);
         let k = match paths.iter().position(|(l, _)| *l == label) {
             Some(k) => k,
             None => {
@@ -101,14 +102,7 @@ pub fn reassembled(disc: &Disc, labels: &[u32], breaks: &[Break]) -> String {
         .map(|p| p.local.iter().map(|v| v + p.center).collect())
         .collect();
     let label = |i: usize| labels.get(i).copied().unwrap_or(0);
-    polygons(
-        &mut out,
-        &f,
-        placed
-            .iter()
-            .enumerate()
-            .map(|(i, p)| (label(i), p.as_slice())),
-    );
+    polygons(&mut out, &f, &placed, label);
     let mut d = String::new();
     for b in breaks {
         let e = disc.beams[b.beam as usize].edge;
@@ -170,14 +164,7 @@ pub fn snapshot(disc: &Disc, s: &Snapshot) -> String {
         r##"<rect x="0" y="{y0:.2}" width="600" height="{:.2}" fill="#555"/>"##,
         (f.height - y0).max(2.0)
     );
-    polygons(
-        &mut out,
-        &f,
-        placed
-            .iter()
-            .enumerate()
-            .map(|(i, p)| (labels[i], p.as_slice())),
-    );
+    polygons(&mut out, &f, &placed, |i| labels[i]);
     caption(
         &mut out,
         5.0,

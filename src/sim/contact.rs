@@ -287,6 +287,12 @@ mod tests {
         }
     }
 
+    /// The contact of `a` and `b` (with the pair's own constants), expected to exist.
+    fn touch(l: &ContactLaw, a: &Body, b: &Body, st: &mut PairState) -> ContactForce {
+        let k = PairConsts::of(a, b);
+        polygon_contact(l, a, b, &k, st, true, &mut Default::default()).unwrap()
+    }
+
     fn law() -> ContactLaw {
         ContactLaw {
             modulus: 1e10,
@@ -304,16 +310,7 @@ mod tests {
         let (va, vb) = (square(xa, 1.0), square(xb, 1.0));
         let (a, b) = (body(&va, xa, Vec2::zeros()), body(&vb, xb, Vec2::zeros()));
         let mut st = state();
-        let f = polygon_contact(
-            &law(),
-            &a,
-            &b,
-            &PairConsts::of(&a, &b),
-            &mut st,
-            true,
-            &mut Default::default(),
-        )
-        .unwrap();
+        let f = touch(&law(), &a, &b, &mut st);
         let expected = 1e10 * 0.01 / a.r_eq;
         assert!(
             (f.force_j.x - expected).abs() < 1e-6 * expected,
@@ -334,32 +331,14 @@ mod tests {
         let mut l = law();
         l.damping = 1e5;
         let mut st = state();
-        let f = polygon_contact(
-            &l,
-            &a,
-            &b,
-            &PairConsts::of(&a, &b),
-            &mut st,
-            true,
-            &mut Default::default(),
-        )
-        .unwrap();
+        let f = touch(&l, &a, &b, &mut st);
         assert_eq!(f.force_j.x, 0.0);
         assert_eq!(f.force_j.y, 0.0);
         // Now no damping: friction opposes sliding and is capped by mu F_n.
         l.damping = 0.0;
         st.spring = 0.0;
         for _ in 0..1000 {
-            let f = polygon_contact(
-                &l,
-                &a,
-                &b,
-                &PairConsts::of(&a, &b),
-                &mut st,
-                true,
-                &mut Default::default(),
-            )
-            .unwrap();
+            let f = touch(&l, &a, &b, &mut st);
             assert!(f.force_j.y <= 0.0);
             assert!(f.force_j.y.abs() <= 0.3 * f.force_j.x * (1.0 + 1e-12));
         }
