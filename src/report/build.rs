@@ -13,7 +13,7 @@ use super::fits::{fit_all, to_json, FitOptions, GroupFits};
 use super::markdown::{render, ReportParts};
 use super::tables::{
     critical_table, log_fit_table, missing_table, plate_timing_table, points_table, scaling_table,
-    tau_table, vn_collapse_table,
+    tau_table, vn_collapse_matched_table, vn_collapse_table,
 };
 
 /// What a written report holds.
@@ -68,6 +68,7 @@ pub fn write_report(
     let tau = tau_table(&fits);
     let scaling = scaling_table(&fits);
     let vn_collapse = vn_collapse_table(&fits);
+    let vn_collapse_matched = vn_collapse_matched_table(&fits);
     let plate_timing = plate_timing_table(&fits);
     let tables = [
         &points,
@@ -78,6 +79,7 @@ pub fn write_report(
         &tau,
         &scaling,
         &vn_collapse,
+        &vn_collapse_matched,
         &plate_timing,
     ];
     for t in tables {
@@ -109,6 +111,7 @@ pub fn write_report(
         tau: &tau,
         scaling: &scaling,
         vn_collapse: &vn_collapse,
+        vn_collapse_matched: &vn_collapse_matched,
         plate_timing: &plate_timing,
         figures: &set.made,
         missing_figures: &set.missing,

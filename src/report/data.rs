@@ -63,6 +63,8 @@ pub struct RunRow {
     pub plate_force_max: f64,
     /// Time of the plate force peak (s).
     pub t_plate_force_max: f64,
+    /// Kinetic energy at the end over E0 (dimensionless).
+    pub e_kinetic_over_e0: f64,
 }
 
 impl RunRow {
@@ -82,6 +84,14 @@ pub struct Stat {
 }
 
 impl Stat {
+    /// Mean and standard error of `values` (not empty).
+    pub fn of(values: &[f64]) -> Stat {
+        let n = values.len();
+        let mean = values.iter().sum::<f64>() / n as f64;
+        let ssd = values.iter().map(|x| (x - mean) * (x - mean)).sum();
+        Stat::from_moments(mean, ssd, n)
+    }
+
     /// From the mean, the sum of squared deviations and the count.
     fn from_moments(mean: f64, ssd: f64, n: usize) -> Stat {
         let se = (n > 1).then(|| (ssd.max(0.0) / (n - 1) as f64 / n as f64).sqrt());
@@ -305,7 +315,7 @@ fn load_runs(conn: &Connection, name: &str) -> Result<Vec<RunRow>> {
     let mut stmt = conn.prepare(
         "SELECT key, radius, theta, v0, vn, seed, n_polygons, m_total, m_max, m_2nd,
                 m_avg, n_fragments, damage_ratio, e0, specific_energy, plate_force_max,
-                t_plate_force_max
+                t_plate_force_max, e_kinetic_final / e0
          FROM campaign_points WHERE campaign = ?1
          ORDER BY radius, theta DESC, v0, seed",
     )?;
@@ -329,6 +339,7 @@ fn load_runs(conn: &Connection, name: &str) -> Result<Vec<RunRow>> {
                 specific_energy: r.get(14)?,
                 plate_force_max: r.get(15)?,
                 t_plate_force_max: r.get(16)?,
+                e_kinetic_over_e0: r.get(17)?,
             })
         })?
         .collect::<rusqlite::Result<Vec<_>>>()?;

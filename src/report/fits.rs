@@ -225,6 +225,8 @@ pub struct Fits {
     pub scaling: Scaling,
     /// The collapse onto v_n, per radius with two or more angles and observable.
     pub vn_collapse: Vec<VnCollapse>,
+    /// The same over the seeds that every grid point of the radius has.
+    pub vn_collapse_matched: Vec<MatchedCollapse>,
     /// Plate force and kinetic-energy timing per grid point.
     pub plate_timing: Vec<PlateTiming>,
 }
@@ -269,6 +271,7 @@ pub fn fit_all(data: &CampaignData, opts: &FitOptions) -> Fits {
         groups,
         scaling,
         vn_collapse: vn_collapse(&data.points),
+        vn_collapse_matched: vn_collapse_matched(&data.runs),
         plate_timing: plate_timing(data),
     }
 }
@@ -333,6 +336,95 @@ pub fn vn_collapse(points: &[PointStats]) -> Vec<VnCollapse> {
                 vn,
                 v0,
                 ratio,
+            });
+        }
+    }
+    out
+}
+
+/// The collapse onto v_n of one radius over a set of seeds.
+#[derive(Debug, Clone)]
+pub struct MatchedCollapse {
+    /// The seeds (ascending) that have a finished run at every grid point of the radius.
+    pub seeds: Vec<i64>,
+    /// The collapse over those seeds' runs only.
+    pub collapse: VnCollapse,
+}
+
+/// The seeds (ascending) with a finished run at every grid point (theta, v0) that the
+/// runs `runs` of radius `radius` have.
+pub fn common_seeds(runs: &[RunRow], radius: f64) -> Vec<i64> {
+    let at: Vec<&RunRow> = runs.iter().filter(|r| r.radius == radius).collect();
+    let mut points: Vec<(f64, f64)> = at.iter().map(|r| (r.theta, r.v0)).collect();
+    points.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
+    points.dedup();
+    let mut seeds: Vec<i64> = at.iter().map(|r| r.seed).collect();
+    seeds.sort_unstable();
+    seeds.dedup();
+    seeds.retain(|&s| {
+        points.iter().all(|&(th, v0)| {
+            at.iter()
+                .any(|r| r.seed == s && r.theta == th && r.v0 == v0)
+        })
+    });
+    seeds
+}
+
+/// Seed means per grid point of radius `radius` over the runs of `seeds` only, ordered
+/// as [`PointStats`] are (theta descending, then v0).
+pub fn points_over(runs: &[RunRow], radius: f64, seeds: &[i64]) -> Vec<PointStats> {
+    let mut out: Vec<PointStats> = Vec::new();
+    let chosen: Vec<&RunRow> = runs
+        .iter()
+        .filter(|r| r.radius == radius && seeds.contains(&r.seed))
+        .collect();
+    let mut k = 0;
+    while k < chosen.len() {
+        let r0 = chosen[k];
+        let n = chosen[k..]
+            .iter()
+            .take_while(|r| r.theta == r0.theta && r.v0 == r0.v0)
+            .count();
+        let at = &chosen[k..k + n];
+        k += n;
+        let stat = |f: fn(&RunRow) -> f64| Stat::of(&at.iter().map(|r| f(r)).collect::<Vec<_>>());
+        out.push(PointStats {
+            radius,
+            theta: r0.theta,
+            v0: r0.v0,
+            vn: stat(|r| r.vn).mean,
+            runs: n,
+            specific_energy: stat(|r| r.specific_energy).mean,
+            m_max: stat(|r| r.m_max / r.m_total),
+            m_2nd: stat(|r| r.m_2nd / r.m_total),
+            m_avg: stat(|r| r.m_avg / r.m_total),
+            n_fragments: stat(|r| r.n_fragments as f64),
+            damage: stat(|r| r.damage_ratio),
+            e_kinetic: stat(|r| r.e_kinetic_over_e0),
+            plate_force: stat(|r| r.plate_force_max),
+        });
+    }
+    out
+}
+
+/// [`vn_collapse`] per radius over the seeds that every grid point of the radius has
+/// ([`common_seeds`]): the seed scatter then cancels between the angles (radii
+/// without such a seed are left out).
+pub fn vn_collapse_matched(runs: &[RunRow]) -> Vec<MatchedCollapse> {
+    let mut radii: Vec<f64> = runs.iter().map(|r| r.radius).collect();
+    radii.sort_by(f64::total_cmp);
+    radii.dedup();
+    let mut out = Vec::new();
+    for radius in radii {
+        let seeds = common_seeds(runs, radius);
+        if seeds.is_empty() {
+            continue;
+        }
+        let points = points_over(runs, radius, &seeds);
+        for collapse in vn_collapse(&points) {
+            out.push(MatchedCollapse {
+                seeds: seeds.clone(),
+                collapse,
             });
         }
     }
@@ -802,17 +894,34 @@ fn vn_collapse_json(list: &[VnCollapse], notes: &mut Notes) -> Vec<Value> {
             if let (Err(e), Ok(_), Ok(_)) = (&c.ratio, &c.vn.spread, &c.v0.spread) {
                 notes.add(&what("ratio"), &at, e);
             }
-            json!({
-                "radius": num(c.radius),
-                "observable": c.observable,
-                "angles": c.angles.iter().map(|&a| num(a)).collect::<Vec<_>>(),
-                "points_vn": c.vn.points,
-                "points_v0": c.v0.points,
-                "spread_vn": opt(c.vn.spread.as_ref().ok().copied()),
-                "spread_v0": opt(c.v0.spread.as_ref().ok().copied()),
-                "ratio": opt(c.ratio.as_ref().ok().copied()),
-                "noise": opt(c.noise().as_ref().ok().copied()),
-            })
+            collapse_entry(c)
+        })
+        .collect()
+}
+
+/// One collapse as JSON (missing values null).
+fn collapse_entry(c: &VnCollapse) -> Value {
+    json!({
+        "radius": num(c.radius),
+        "observable": c.observable,
+        "angles": c.angles.iter().map(|&a| num(a)).collect::<Vec<_>>(),
+        "points_vn": c.vn.points,
+        "points_v0": c.v0.points,
+        "spread_vn": opt(c.vn.spread.as_ref().ok().copied()),
+        "spread_v0": opt(c.v0.spread.as_ref().ok().copied()),
+        "ratio": opt(c.ratio.as_ref().ok().copied()),
+        "noise": opt(c.noise().as_ref().ok().copied()),
+    })
+}
+
+/// `vn_collapse_matched` entries: [`collapse_entry`] with the seeds (the reasons for
+/// missing values are those of `vn_collapse`, noted there).
+fn vn_collapse_matched_json(list: &[MatchedCollapse]) -> Vec<Value> {
+    list.iter()
+        .map(|m| {
+            let mut v = collapse_entry(&m.collapse);
+            v["seeds"] = json!(m.seeds);
+            v
         })
         .collect()
 }
@@ -977,6 +1086,7 @@ pub fn to_json(name: &str, data: &CampaignData, fits: &Fits) -> Value {
         "v0": opt(s.v0),
     });
     let vn_collapse = vn_collapse_json(&fits.vn_collapse, &mut notes);
+    let vn_collapse_matched = vn_collapse_matched_json(&fits.vn_collapse_matched);
     let plate_timing = plate_timing_json(data, &fits.plate_timing, &mut notes);
     let versions: Vec<Value> = data
         .versions
@@ -993,6 +1103,7 @@ pub fn to_json(name: &str, data: &CampaignData, fits: &Fits) -> Value {
         "damage_fit": damage,
         "velocity_scaling": scaling,
         "vn_collapse": vn_collapse,
+        "vn_collapse_matched": vn_collapse_matched,
         "plate_timing": plate_timing,
         "notes": notes.0,
     })
@@ -1329,6 +1440,73 @@ mod tests {
             "R (cm),observable,angles,points v_n,points v0,spread v_n,spread v0,ratio,noise,note\n"
         ));
         assert!(csv.contains("5,d,\"90, 60, 45\",6,14,"), "{csv}");
+    }
+
+    #[test]
+    fn matched_seeds_take_out_the_seed_scatter() {
+        // R = 5 cm: theta = 90 with seeds 1 and 2 (m_max -1 and +1 around the curve),
+        // theta = 45 with seed 1 only, at the same v_n. All seeds: the angles' means
+        // differ by 1 (of m_tot 100); seed 1 alone: the same curve. R = 3 cm: no seed
+        // at every grid point (90 has seed 2 only, 45 seed 1 only): no entry.
+        let vns = [100.0, 150.0, 200.0, 300.0, 400.0, 600.0];
+        let mut runs = Vec::new();
+        for &vn in &vns {
+            runs.push(vn_run(5.0, 90.0, vn, 1, 0.0));
+            runs.push(vn_run(5.0, 90.0, vn, 2, 0.0));
+            runs.push(vn_run(5.0, 45.0, vn, 1, 0.0));
+            runs.push(vn_run(3.0, 90.0, vn, 2, 0.0));
+            runs.push(vn_run(3.0, 45.0, vn, 1, 0.0));
+        }
+        let conn = empty();
+        insert(&conn, "m", &runs, &[]);
+        let data = load(&conn, "m", "mem").unwrap();
+        assert_eq!(common_seeds(&data.runs, 5.0), vec![1]);
+        assert!(common_seeds(&data.runs, 3.0).is_empty());
+        let pts = points_over(&data.runs, 5.0, &[1]);
+        assert_eq!(pts.len(), 2 * vns.len());
+        assert!(pts.iter().all(|p| p.runs == 1 && p.m_max.se.is_none()));
+        assert_eq!(pts[0].theta, 90.0, "theta descending, as the stored points");
+        // Over seeds 1 and 2 the points equal the stored seed means.
+        let both = points_over(&data.runs, 5.0, &[1, 2]);
+        let stored: Vec<&PointStats> = data.points.iter().filter(|p| p.radius == 5.0).collect();
+        for (a, b) in both.iter().zip(&stored) {
+            assert_eq!((a.theta, a.v0, a.runs), (b.theta, b.v0, b.runs));
+            assert!((a.m_max.mean - b.m_max.mean).abs() < 1e-12);
+            assert_eq!(a.m_max.se.is_some(), b.m_max.se.is_some());
+        }
+        let all = vn_collapse(&data.points);
+        let matched = vn_collapse_matched(&data.runs);
+        assert_eq!(matched.len(), COLLAPSE_OBSERVABLES.len());
+        assert!(matched
+            .iter()
+            .all(|m| m.seeds == [1] && m.collapse.radius == 5.0));
+        let spread = |c: &VnCollapse| *c.vn.spread.as_ref().unwrap();
+        let of = |list: &[VnCollapse], q: &str| {
+            list.iter()
+                .find(|c| c.radius == 5.0 && c.observable == q)
+                .cloned()
+                .unwrap()
+        };
+        let m_all = of(&all, "m_max/m_tot");
+        let m_one = matched
+            .iter()
+            .find(|m| m.collapse.observable == "m_max/m_tot")
+            .unwrap();
+        assert!(spread(&m_all) > 1e-3, "{m_all:?}");
+        assert!(spread(&m_one.collapse) < 1e-12, "{m_one:?}");
+        // In fits.json and the table, with the seeds.
+        let fits = fit_all(&data, &quick());
+        let json = to_json("m", &data, &fits);
+        let e = &json["vn_collapse_matched"][0];
+        assert_eq!(e["seeds"], json!([1]));
+        assert_eq!(e["radius"], 5.0);
+        let t = crate::report::tables::vn_collapse_matched_table(&fits);
+        assert!(
+            t.to_csv().starts_with("R (cm),seeds,observable,"),
+            "{}",
+            t.to_csv()
+        );
+        assert_eq!(t.rows.len(), COLLAPSE_OBSERVABLES.len());
     }
 
     #[test]

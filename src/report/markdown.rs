@@ -34,6 +34,8 @@ pub struct ReportParts<'a> {
     pub scaling: &'a Table,
     /// The collapse onto v_n.
     pub vn_collapse: &'a Table,
+    /// The collapse onto v_n over the seeds every grid point has.
+    pub vn_collapse_matched: &'a Table,
     /// Plate-force and kinetic-energy timing.
     pub plate_timing: &'a Table,
     /// Figures written.
@@ -250,6 +252,14 @@ pub fn render(p: &ReportParts) -> String {
          a spread near it is a collapse within the seed scatter.\n"
     );
     table(w, p.vn_collapse);
+    let _ = writeln!(
+        w,
+        "Where the angles ran different numbers of seeds, the seed means above differ by \
+         the seed scatter as well. The table below repeats the measure over the seeds that \
+         every grid point of the radius has, so that each angle's curve is made of the \
+         same lattices.\n"
+    );
+    table(w, p.vn_collapse_matched);
     let _ = writeln!(w, "## Plate-force peak and kinetic-energy minimum\n");
     let _ = writeln!(
         w,

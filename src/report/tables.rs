@@ -8,7 +8,7 @@
 use std::fmt::Write;
 
 use super::data::{CampaignData, GridStatus, PointStats, Stat};
-use super::fits::{collapse_of, Estimate, Fits, MS};
+use super::fits::{collapse_of, Estimate, Fits, VnCollapse, MS};
 use crate::analysis::{LogLinearFit, SideFit};
 
 /// One cell of a table.
@@ -577,23 +577,49 @@ pub fn scaling_table(fits: &Fits) -> Table {
 /// The collapse onto v_n: per radius and observable, the spread of the angles' curves
 /// against v_n and against v0, their ratio and the seed noise (all dimensionless).
 pub fn vn_collapse_table(fits: &Fits) -> Table {
-    let mut t = Table::new(
+    let rows: Vec<(&VnCollapse, Option<&[i64]>)> =
+        fits.vn_collapse.iter().map(|c| (c, None)).collect();
+    collapse_table(
         "vn_collapse",
         "Spread of the curves over the angles (degrees) against v_n and against v0",
-        vec![
-            Column::new("R", "cm"),
-            Column::new("observable", ""),
-            Column::new("angles", ""),
-            Column::new("points v_n", ""),
-            Column::new("points v0", ""),
-            Column::new("spread v_n", ""),
-            Column::new("spread v0", ""),
-            Column::new("ratio", ""),
-            Column::new("noise", ""),
-            Column::new("note", ""),
-        ],
-    );
-    for c in &fits.vn_collapse {
+        &rows,
+    )
+}
+
+/// [`vn_collapse_table`] over the seeds that every grid point of the radius has.
+pub fn vn_collapse_matched_table(fits: &Fits) -> Table {
+    let rows: Vec<(&VnCollapse, Option<&[i64]>)> = fits
+        .vn_collapse_matched
+        .iter()
+        .map(|m| (&m.collapse, Some(m.seeds.as_slice())))
+        .collect();
+    collapse_table(
+        "vn_collapse_matched",
+        "The same over the seeds that every grid point of the radius has",
+        &rows,
+    )
+}
+
+/// A collapse table; a seeds column when the rows come with their seeds.
+fn collapse_table(name: &str, title: &str, rows: &[(&VnCollapse, Option<&[i64]>)]) -> Table {
+    let with_seeds = rows.iter().any(|(_, s)| s.is_some());
+    let mut columns = vec![Column::new("R", "cm")];
+    if with_seeds {
+        columns.push(Column::new("seeds", ""));
+    }
+    columns.extend([
+        Column::new("observable", ""),
+        Column::new("angles", ""),
+        Column::new("points v_n", ""),
+        Column::new("points v0", ""),
+        Column::new("spread v_n", ""),
+        Column::new("spread v0", ""),
+        Column::new("ratio", ""),
+        Column::new("noise", ""),
+        Column::new("note", ""),
+    ]);
+    let mut t = Table::new(name, title, columns);
+    for (c, seeds) in rows {
         let angles: Vec<String> = c.angles.iter().map(|a| a.to_string()).collect();
         let mut why: Vec<String> = Vec::new();
         let mut cell = |label: &str, e: &Estimate<f64>| match e {
@@ -605,8 +631,12 @@ pub fn vn_collapse_table(fits: &Fits) -> Table {
                 Cell::Missing
             }
         };
-        let row = vec![
-            Cell::Exact(c.radius),
+        let mut row = vec![Cell::Exact(c.radius)];
+        if let Some(seeds) = seeds {
+            let list: Vec<String> = seeds.iter().map(|s| s.to_string()).collect();
+            row.push(Cell::Text(list.join(", ")));
+        }
+        row.extend([
             Cell::Text(c.observable.into()),
             Cell::Text(angles.join(", ")),
             Cell::Int(c.vn.points as i64),
@@ -619,7 +649,7 @@ pub fn vn_collapse_table(fits: &Fits) -> Table {
                 _ => Cell::Missing,
             },
             cell("noise", c.noise()),
-        ];
+        ]);
         let note = if why.is_empty() {
             Cell::Text(String::new())
         } else {
