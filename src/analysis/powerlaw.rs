@@ -377,10 +377,12 @@ pub fn fit_mle(masses: &[f64], opts: &MleOptions) -> Result<MleFit> {
     check_positive(what, masses)?;
     let mut sorted = masses.to_vec();
     sorted.sort_by(f64::total_cmp);
+    // Too few: count the masses that may form the tail (at or above m_min, or the floor).
+    let lowest = opts.m_min.or(opts.m_min_floor).unwrap_or(f64::NEG_INFINITY);
     let (tau, m_min, i0, d) = fit_sorted(&sorted, opts).ok_or(AnalysisError::TooFewPoints {
-        what,
+        what: "maximum-likelihood tau fit (masses at or above m_min)",
         need: opts.min_tail.max(2),
-        got: sorted.len(),
+        got: sorted.iter().filter(|&&m| m >= lowest).count(),
     })?;
     let n = sorted.len();
     let n_tail = n - i0;
@@ -452,6 +454,21 @@ mod tests {
                 }
             })
             .collect()
+    }
+
+    #[test]
+    fn too_few_counts_the_masses_that_may_form_the_tail() {
+        // 100 masses, 12 of them at or above the floor: the message says 12, not 100.
+        let mut masses: Vec<f64> = (0..88).map(|k| 1.0 + k as f64 * 0.01).collect();
+        masses.extend((0..12).map(|k| 10.0 + k as f64));
+        let opts = MleOptions {
+            m_min_floor: Some(5.0),
+            gof_replicates: 0,
+            ..MleOptions::default()
+        };
+        let e = fit_mle(&masses, &opts).unwrap_err().to_string();
+        assert!(e.contains("need at least 20 points, got 12"), "{e}");
+        assert!(e.contains("at or above m_min"), "{e}");
     }
 
     #[test]
