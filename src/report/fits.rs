@@ -276,14 +276,19 @@ pub fn fit_all(data: &CampaignData, opts: &FitOptions) -> Fits {
     }
 }
 
+/// The distinct values of `values`, ascending.
+fn ascending(values: impl Iterator<Item = f64>) -> Vec<f64> {
+    let mut v: Vec<f64> = values.collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
+}
+
 /// The collapse onto v_n of every observable in [`COLLAPSE_OBSERVABLES`], at every
 /// radius of `points` with two or more angles.
 pub fn vn_collapse(points: &[PointStats]) -> Vec<VnCollapse> {
-    let mut radii: Vec<f64> = points.iter().map(|p| p.radius).collect();
-    radii.sort_by(f64::total_cmp);
-    radii.dedup();
     let mut out = Vec::new();
-    for radius in radii {
+    for radius in ascending(points.iter().map(|p| p.radius)) {
         let at: Vec<&PointStats> = points.iter().filter(|p| p.radius == radius).collect();
         let mut angles: Vec<f64> = at.iter().map(|p| p.theta).collect();
         angles.sort_by(|a, b| b.total_cmp(a));
@@ -411,11 +416,8 @@ pub fn points_over(runs: &[RunRow], radius: f64, seeds: &[i64]) -> Vec<PointStat
 /// ([`common_seeds`]): the seed scatter then cancels between the angles (radii
 /// without such a seed are left out).
 pub fn vn_collapse_matched(runs: &[RunRow]) -> Vec<MatchedCollapse> {
-    let mut radii: Vec<f64> = runs.iter().map(|r| r.radius).collect();
-    radii.sort_by(f64::total_cmp);
-    radii.dedup();
     let mut out = Vec::new();
-    for radius in radii {
+    for radius in ascending(runs.iter().map(|r| r.radius)) {
         let seeds = common_seeds(runs, radius);
         if seeds.is_empty() {
             continue;
