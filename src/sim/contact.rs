@@ -54,12 +54,6 @@ pub struct PairConsts {
 }
 
 impl PairConsts {
-    /// The constants of the pair of polygons `a`, `b`.
-    #[inline]
-    pub fn of(a: &Body, b: &Body) -> Self {
-        PairConsts::new(a.r_eq, a.mass, b.r_eq, b.mass)
-    }
-
     /// The constants of a pair from the radii of equal area, cm, and masses, g.
     #[inline]
     pub fn new(r_eq_a: f64, mass_a: f64, r_eq_b: f64, mass_b: f64) -> Self {
@@ -146,7 +140,7 @@ pub struct PairState {
     pub edge: usize,
 }
 
-/// Contact of polygons i and j (constants `k`, see [`PairConsts::of`]) with the
+/// Contact of polygons i and j (constants `k`, see [`PairConsts::new`]) with the
 /// history `state` of the pair (updated); `friction_on` is false for a bonded pair
 /// (the beam carries shear); `clip` holds the clipping buffers. Returns None when
 /// they do not overlap.
@@ -289,7 +283,7 @@ mod tests {
 
     /// The contact of `a` and `b` (with the pair's own constants), expected to exist.
     fn touch(l: &ContactLaw, a: &Body, b: &Body, st: &mut PairState) -> ContactForce {
-        let k = PairConsts::of(a, b);
+        let k = PairConsts::new(a.r_eq, a.mass, b.r_eq, b.mass);
         polygon_contact(l, a, b, &k, st, true, &mut Default::default()).unwrap()
     }
 

@@ -20,8 +20,7 @@ pub struct Pair {
     pub j: u32,
     /// The beam joining them, or [`NO_BEAM`].
     pub beam: u32,
-    /// The pair's constants for the contact law (zero until the owner of the list
-    /// fills them in after a rebuild).
+    /// The pair's constants for the contact law.
     pub consts: PairConsts,
     /// Contact history; its facing edge is [`NO_EDGE`] until known (reset at every
     /// rebuild, since the polygons may have turned).
@@ -40,7 +39,7 @@ pub struct NeighborList {
     x_ref: Vec<Vec2>,
     head: Vec<u32>,
     next: Vec<u32>,
-    block: Vec<(u32, u32)>,
+    block: Vec<u32>,
     /// Extra distance beyond the sum of the bounding radii, cm.
     pub skin: f64,
     /// Number of rebuilds so far.
@@ -69,8 +68,14 @@ impl NeighborList {
             .any(|(p, q)| (p - q).norm_squared() > lim)
     }
 
-    /// Rebuilds the list. `adjacency(i, j)` gives the beam between i and j, if any.
-    pub fn rebuild(&mut self, pos: &[Vec2], r_bound: &[f64], adjacency: impl Fn(u32, u32) -> u32) {
+    /// Rebuilds the list. `pair_info(i, j)` gives the beam between i and j (or
+    /// [`NO_BEAM`]) and the pair's contact constants.
+    pub fn rebuild(
+        &mut self,
+        pos: &[Vec2],
+        r_bound: &[f64],
+        pair_info: impl Fn(u32, u32) -> (u32, PairConsts),
+    ) {
         let n = pos.len();
         self.rebuilds += 1;
         self.x_ref.clear();
@@ -134,21 +139,22 @@ impl NeighborList {
                             let reach = r_bound[i] + r_bound[j as usize] + self.skin;
                             let d = pos[j as usize] - pos[i];
                             if d.norm_squared() < reach * reach {
-                                self.block.push((j, adjacency(i as u32, j)));
+                                self.block.push(j);
                             }
                         }
                         j = self.next[j as usize];
                     }
                 }
             }
-            self.block.sort_unstable_by_key(|&(j, _)| j);
-            for &(j, beam) in &self.block {
+            self.block.sort_unstable();
+            for &j in &self.block {
+                let (beam, consts) = pair_info(i as u32, j);
                 let d = pos[j as usize] - pos[i];
                 self.pairs.push(Pair {
                     i: i as u32,
                     j,
                     beam,
-                    consts: PairConsts::default(),
+                    consts,
                     state: PairState {
                         spring: 0.0,
                         axis: d / d.norm(),
@@ -187,7 +193,7 @@ mod tests {
             rb.push(0.6 + 0.1 * j);
         }
         let mut nl = NeighborList::new(0.1);
-        nl.rebuild(&pos, &rb, |_, _| NO_BEAM);
+        nl.rebuild(&pos, &rb, |_, _| (NO_BEAM, PairConsts::default()));
         let got: Vec<(u32, u32)> = nl.pairs.iter().map(|p| (p.i, p.j)).collect();
         let mut want = Vec::new();
         for i in 0..pos.len() {
@@ -213,10 +219,10 @@ mod tests {
         ];
         let rb = vec![0.6; 3];
         let mut nl = NeighborList::new(0.1);
-        nl.rebuild(&pos, &rb, |_, _| NO_BEAM);
+        nl.rebuild(&pos, &rb, |_, _| (NO_BEAM, PairConsts::default()));
         assert_eq!(nl.pairs.len(), 2);
         nl.pairs[1].state.spring = 0.25;
-        nl.rebuild(&pos, &rb, |_, _| NO_BEAM);
+        nl.rebuild(&pos, &rb, |_, _| (NO_BEAM, PairConsts::default()));
         assert_eq!(nl.pairs[1].state.spring, 0.25);
         assert_eq!(nl.pairs[0].state.spring, 0.0);
     }

@@ -316,10 +316,10 @@ impl World {
         self.update_kinematics();
     }
 
-    /// Copies positions and velocities out of the integrator state (into `pos`,
-    /// `psi` and the records), leaving the rotations and world vertices stale: what the end of a step needs (the
-    /// observables read positions and velocities; the next step's forces start from
-    /// its own [`World::update_kinematics`]).
+    /// Copies positions and velocities out of the integrator state (into `pos`, `psi`
+    /// and the records), leaving the rotations and world vertices stale: what the end
+    /// of a step needs (the observables read positions and velocities; the next step's
+    /// forces start from its own [`World::update_kinematics`]).
     fn update_velocities(&mut self) {
         let inv_dt = 1.0 / self.dt;
         let out = self.pos.iter_mut().zip(&mut self.psi);
@@ -370,14 +370,14 @@ impl World {
         self.update_kinematics();
         if self.neighbors.needs_rebuild(&self.pos) {
             let (s, a) = (&self.adj_start, &self.adj);
+            let (r_eq, mass) = (&self.r_eq, &self.mass);
             self.neighbors.rebuild(&self.pos, &self.r_bound, |i, j| {
-                Self::beam_between(s, a, i, j)
+                let (iu, ju) = (i as usize, j as usize);
+                (
+                    Self::beam_between(s, a, i, j),
+                    PairConsts::new(r_eq[iu], mass[iu], r_eq[ju], mass[ju]),
+                )
             });
-            for pair in &mut self.neighbors.pairs {
-                let (i, j) = (pair.i as usize, pair.j as usize);
-                pair.consts =
-                    PairConsts::new(self.r_eq[i], self.mass[i], self.r_eq[j], self.mass[j]);
-            }
         }
         self.beam_forces();
         self.contact_forces();
@@ -565,10 +565,15 @@ impl World {
                 with_energy: true,
                 ..self.law
             };
-            let k = PairConsts::of(&a, &b);
-            if let Some(c) =
-                polygon_contact(&law, &a, &b, &k, &mut state, false, &mut Default::default())
-            {
+            if let Some(c) = polygon_contact(
+                &law,
+                &a,
+                &b,
+                &pair.consts,
+                &mut state,
+                false,
+                &mut Default::default(),
+            ) {
                 e.contacts += c.energy;
             }
         }
@@ -588,8 +593,7 @@ impl World {
             && self
                 .rec
                 .iter()
-                .all(|r| r.v.x.is_finite() && r.v.y.is_finite())
-            && self.rec.iter().all(|r| r.omega.is_finite())
+                .all(|r| r.v.x.is_finite() && r.v.y.is_finite() && r.omega.is_finite())
     }
 
     /// Which beams are broken.
