@@ -84,14 +84,6 @@ pub struct Stat {
 }
 
 impl Stat {
-    /// Mean and standard error of `values` (not empty).
-    pub fn of(values: &[f64]) -> Stat {
-        let n = values.len();
-        let mean = values.iter().sum::<f64>() / n as f64;
-        let ssd = values.iter().map(|x| (x - mean) * (x - mean)).sum();
-        Stat::from_moments(mean, ssd, n)
-    }
-
     /// From the mean, the sum of squared deviations and the count.
     fn from_moments(mean: f64, ssd: f64, n: usize) -> Stat {
         let se = (n > 1).then(|| (ssd.max(0.0) / (n - 1) as f64 / n as f64).sqrt());

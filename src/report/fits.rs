@@ -378,38 +378,32 @@ pub fn common_seeds(runs: &[RunRow], radius: f64) -> Vec<i64> {
 /// Seed means per grid point of radius `radius` over the runs of `seeds` only, ordered
 /// as [`PointStats`] are (theta descending, then v0).
 pub fn points_over(runs: &[RunRow], radius: f64, seeds: &[i64]) -> Vec<PointStats> {
-    let mut out: Vec<PointStats> = Vec::new();
     let chosen: Vec<&RunRow> = runs
         .iter()
         .filter(|r| r.radius == radius && seeds.contains(&r.seed))
         .collect();
-    let mut k = 0;
-    while k < chosen.len() {
-        let r0 = chosen[k];
-        let n = chosen[k..]
-            .iter()
-            .take_while(|r| r.theta == r0.theta && r.v0 == r0.v0)
-            .count();
-        let at = &chosen[k..k + n];
-        k += n;
-        let stat = |f: fn(&RunRow) -> f64| Stat::of(&at.iter().map(|r| f(r)).collect::<Vec<_>>());
-        out.push(PointStats {
-            radius,
-            theta: r0.theta,
-            v0: r0.v0,
-            vn: stat(|r| r.vn).mean,
-            runs: n,
-            specific_energy: stat(|r| r.specific_energy).mean,
-            m_max: stat(|r| r.m_max / r.m_total),
-            m_2nd: stat(|r| r.m_2nd / r.m_total),
-            m_avg: stat(|r| r.m_avg / r.m_total),
-            n_fragments: stat(|r| r.n_fragments as f64),
-            damage: stat(|r| r.damage_ratio),
-            e_kinetic: stat(|r| r.e_kinetic_over_e0),
-            plate_force: stat(|r| r.plate_force_max),
-        });
-    }
-    out
+    chosen
+        .chunk_by(|a, b| a.theta == b.theta && a.v0 == b.v0)
+        .map(|at| {
+            let stat =
+                |f: fn(&RunRow) -> f64| stat_all(&at.iter().map(|r| f(r)).collect::<Vec<_>>());
+            PointStats {
+                radius,
+                theta: at[0].theta,
+                v0: at[0].v0,
+                vn: stat(|r| r.vn).mean,
+                runs: at.len(),
+                specific_energy: stat(|r| r.specific_energy).mean,
+                m_max: stat(|r| r.m_max / r.m_total),
+                m_2nd: stat(|r| r.m_2nd / r.m_total),
+                m_avg: stat(|r| r.m_avg / r.m_total),
+                n_fragments: stat(|r| r.n_fragments as f64),
+                damage: stat(|r| r.damage_ratio),
+                e_kinetic: stat(|r| r.e_kinetic_over_e0),
+                plate_force: stat(|r| r.plate_force_max),
+            }
+        })
+        .collect()
 }
 
 /// [`vn_collapse`] per radius over the seeds that every grid point of the radius has
@@ -441,6 +435,14 @@ fn stat_of(values: &[f64], why: &str) -> Estimate<Stat> {
             se: s.std_err,
         })
         .ok_or_else(|| why.to_string())
+}
+
+/// [`stat_of`] for values known to be there (a grid point's runs); NaN for none.
+fn stat_all(values: &[f64]) -> Stat {
+    stat_of(values, "").unwrap_or(Stat {
+        mean: f64::NAN,
+        se: None,
+    })
 }
 
 /// Plate force and kinetic-energy timing per grid point (R, theta, v0) of `data`.
@@ -492,23 +494,16 @@ pub fn plate_timing(data: &CampaignData) -> Vec<PlateTiming> {
                 with_series.len()
             )
         };
-        // Every grid point here has at least one run.
-        let of_all = |v: &[f64]| {
-            stat_of(v, "").unwrap_or(Stat {
-                mean: f64::NAN,
-                se: None,
-            })
-        };
         out.push(PlateTiming {
             radius: r0.radius,
             theta: r0.theta,
             v0: r0.v0,
             vn: r0.vn,
             runs: runs.len(),
-            t_fmax: of_all(&t_fmax_all),
+            t_fmax: stat_all(&t_fmax_all),
             t_ekmin: stat_of(&t_ek, &none),
             dt: stat_of(&dt, &none),
-            f_max: of_all(&f_max_all),
+            f_max: stat_all(&f_max_all),
             ek_min_over_e0: if ek.is_empty() {
                 Err(if with_series.is_empty() {
                     none.clone()

@@ -582,6 +582,7 @@ pub fn vn_collapse_table(fits: &Fits) -> Table {
     collapse_table(
         "vn_collapse",
         "Spread of the curves over the angles (degrees) against v_n and against v0",
+        false,
         &rows,
     )
 }
@@ -596,13 +597,18 @@ pub fn vn_collapse_matched_table(fits: &Fits) -> Table {
     collapse_table(
         "vn_collapse_matched",
         "The same over the seeds that every grid point of the radius has",
+        true,
         &rows,
     )
 }
 
-/// A collapse table; a seeds column when the rows come with their seeds.
-fn collapse_table(name: &str, title: &str, rows: &[(&VnCollapse, Option<&[i64]>)]) -> Table {
-    let with_seeds = rows.iter().any(|(_, s)| s.is_some());
+/// A collapse table, with a seeds column when `with_seeds` (the rows then carry them).
+fn collapse_table(
+    name: &str,
+    title: &str,
+    with_seeds: bool,
+    rows: &[(&VnCollapse, Option<&[i64]>)],
+) -> Table {
     let mut columns = vec![Column::new("R", "cm")];
     if with_seeds {
         columns.push(Column::new("seeds", ""));
