@@ -1,7 +1,8 @@
 //! Simulator step benchmark: polygon-steps per second, one thread, for R = 10, 20 and
 //! 30 cm discs (a = 1 cm) during the impact (v0 = 250 cm/s, normal), measured from
 //! the first contact with the plate on. Run with `cargo bench --bench step`; pass
-//! `-- --steps N` to change the number of timed steps per radius (default 3000).
+//! `-- --steps N` to change the number of timed steps per radius (default 3000) and
+//! `-- --radius R` to time one radius only.
 
 use std::time::Instant;
 
@@ -16,8 +17,14 @@ fn main() {
             .and_then(|s| s.parse().ok())
             .unwrap_or(steps);
     }
+    let mut radii = vec![10.0, 20.0, 30.0];
+    if let Some(k) = args.iter().position(|a| a == "--radius") {
+        if let Some(r) = args.get(k + 1).and_then(|s| s.parse().ok()) {
+            radii = vec![r];
+        }
+    }
     println!("radius_cm polygons beams dt_s steps seconds polygon_steps_per_second");
-    for radius in [10.0, 20.0, 30.0] {
+    for radius in radii {
         let p = Params {
             radius,
             v0: 250.0,

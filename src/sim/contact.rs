@@ -41,6 +41,8 @@ pub struct Body<'a> {
     pub r_eq: f64,
     /// Largest distance of a vertex from the centre of mass, cm.
     pub r_bound: f64,
+    /// Rotation since the start, rad.
+    pub psi: f64,
 }
 
 /// What the contact law needs of a pair that does not change during a run (computed
@@ -88,20 +90,29 @@ fn perp(r: Vec2) -> Vec2 {
 /// typical contact force.)
 pub const TOUCH_TOLERANCE: f64 = 1e-9;
 
-/// Whether `axis` separates the convex polygons: every vertex of `a` projects at or
-/// below every vertex of `b` (within [`TOUCH_TOLERANCE`]).
+/// Along `axis`: the highest projection of a vertex of `a` less [`TOUCH_TOLERANCE`],
+/// and the lowest projection of a vertex of `b`, cm. `axis` separates the convex
+/// polygons (within the tolerance) when the second is at least the first.
 #[inline(always)]
-fn separated_along(a: &[Vec2], b: &[Vec2], axis: Vec2) -> bool {
+fn extents_along(a: &[Vec2], b: &[Vec2], axis: Vec2) -> (f64, f64) {
     let mut hi_a = f64::MIN;
     for v in a {
         let x = axis.dot(v);
-        if x > hi_a {
-            hi_a = x;
-        }
+        hi_a = if x > hi_a { x } else { hi_a };
     }
-    let lim = hi_a - TOUCH_TOLERANCE;
-    b.iter().all(|v| axis.dot(v) >= lim)
+    let mut lo_b = f64::MAX;
+    for v in b {
+        let x = axis.dot(v);
+        lo_b = if x < lo_b { x } else { lo_b };
+    }
+    (hi_a - TOUCH_TOLERANCE, lo_b)
 }
+
+/// Relative rounding allowance of [`PairState::slack`]: the computed vertex
+/// projections are off their exact values by a few ulps of the coordinates'
+/// magnitude (about 20 machine epsilons in all, both polygons, both steps); this is
+/// over 400.
+const SLACK_ROUNDING: f64 = 1e-13;
 
 /// The edge normal (from a towards b) that separates the polygons by the widest gap,
 /// if any.
@@ -138,6 +149,46 @@ pub struct PairState {
     /// The edge of j facing i, where the clip starts (any value is correct; the
     /// facing one cuts most away first).
     pub edge: usize,
+    /// How far, cm, the pair may move relative to its state at the last separation
+    /// test (`d0`, `psi0`) before `axis` can stop separating it: the gap found then
+    /// plus [`TOUCH_TOLERANCE`], less a rounding allowance; 0 or less when unknown.
+    /// A vertex of a polygon turned by `dpsi` moves by at most `r_bound |dpsi|`, so
+    /// while `|(d - d0) . axis| + r_i |dpsi_i| + r_j |dpsi_j|` stays below it the test
+    /// would say "separated" again and is skipped: the outcome is the same.
+    pub slack: f64,
+    /// `x_j - x_i` at the last separation test, cm.
+    pub d0: Vec2,
+    /// The rotations (psi_i, psi_j) at the last separation test, rad.
+    pub psi0: (f64, f64),
+}
+
+impl PairState {
+    /// Whether the pair, now `d` = x_j - x_i apart, cm, with rotations `psi_i`,
+    /// `psi_j`, rad, and bounding radii `r_i`, `r_j`, cm, is still separated by
+    /// `axis` for certain (see [`PairState::slack`]): then [`polygon_contact`] would
+    /// return None, and need not be called.
+    #[inline(always)]
+    pub fn still_separated(&self, d: Vec2, psi_i: f64, psi_j: f64, r_i: f64, r_j: f64) -> bool {
+        self.slack > 0.0 && {
+            let moved = (d - self.d0).dot(&self.axis).abs()
+                + r_i * (psi_i - self.psi0.0).abs()
+                + r_j * (psi_j - self.psi0.1).abs();
+            moved < self.slack
+        }
+    }
+
+    /// The state of a pair seen for the first time, with a first guess of the
+    /// separating direction (from i towards j) and no known facing edge.
+    pub fn new(axis: Vec2, edge: usize) -> Self {
+        PairState {
+            spring: 0.0,
+            axis,
+            edge,
+            slack: 0.0,
+            d0: Vec2::zeros(),
+            psi0: (0.0, 0.0),
+        }
+    }
 }
 
 /// Contact of polygons i and j (constants `k`, see [`PairConsts::new`]) with the
@@ -154,11 +205,18 @@ pub fn polygon_contact(
     friction_on: bool,
     clip: &mut (ClipOutput, ClipOutput),
 ) -> Option<ContactForce> {
-    let spring = &mut state.spring;
-    if separated_along(a.verts, b.verts, state.axis) {
-        *spring = 0.0;
+    let d = b.x - a.x;
+    let (lim, lo_b) = extents_along(a.verts, b.verts, state.axis);
+    if lo_b >= lim {
+        state.spring = 0.0;
+        let scale = a.x.x.abs() + a.x.y.abs() + b.x.x.abs() + b.x.y.abs() + a.r_bound + b.r_bound;
+        state.slack = (lo_b - lim) - SLACK_ROUNDING * scale;
+        state.d0 = d;
+        state.psi0 = (a.psi, b.psi);
         return None;
     }
+    state.slack = 0.0;
+    let spring = &mut state.spring;
     let ov = if law.with_energy {
         overlap_with_thickness(a.verts, b.verts)
     } else {
@@ -183,7 +241,6 @@ pub fn polygon_contact(
     };
     let (area, c) = (ov.area, ov.centroid);
     let thickness = ov.thickness;
-    let d = b.x - a.x;
     let (mut n, line) = match ov.line {
         Some((s1, s2)) if (s2 - s1).norm_squared() > 1e-24 => {
             let s = s2 - s1;
@@ -270,15 +327,12 @@ mod tests {
             mass: 5.0,
             r_eq: (1.0 / std::f64::consts::PI).sqrt(),
             r_bound: 0.5f64.sqrt(),
+            psi: 0.0,
         }
     }
 
     fn state() -> PairState {
-        PairState {
-            spring: 0.0,
-            axis: Vec2::new(-1.0, 0.0),
-            edge: 0,
-        }
+        PairState::new(Vec2::new(-1.0, 0.0), 0)
     }
 
     /// The contact of `a` and `b` (with the pair's own constants), expected to exist.
@@ -296,6 +350,75 @@ mod tests {
             dt: 1e-7,
             with_energy: false,
         }
+    }
+
+    /// A regular `n`-gon of circumradius `r` about `c`, turned by `psi`.
+    fn ngon(n: usize, r: f64, c: Vec2, psi: f64) -> Vec<Vec2> {
+        (0..n)
+            .map(|k| {
+                let a = psi + 2.0 * std::f64::consts::PI * k as f64 / n as f64;
+                c + Vec2::new(a.cos(), a.sin()) * r
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_separation_skip_never_hides_a_contact() {
+        use rand_chacha::rand_core::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut u = move || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        let (mut skipped, mut moved_apart, mut caught) = (0, 0, 0);
+        for _ in 0..2000 {
+            let n = 4 + (u() * 5.0) as usize;
+            let r = 0.5;
+            // Two polygons side by side, touching or a little apart.
+            let gap = if u() < 0.3 { 0.0 } else { 1e-3 * u() };
+            let (xi, pi) = (Vec2::new(10.0 * u(), 10.0 * u()), u());
+            // Their extents along x, so that the gap along x is `gap`.
+            let shape = ngon(n, r, Vec2::zeros(), pi);
+            let right = shape.iter().map(|v| v.x).fold(f64::MIN, f64::max);
+            let left = shape.iter().map(|v| -v.x).fold(f64::MIN, f64::max);
+            let xj = xi + Vec2::new(right + left + gap, 0.0);
+            let (vi, vj) = (ngon(n, r, xi, pi), ngon(n, r, xj, pi));
+            let a = Body {
+                r_bound: r,
+                psi: pi,
+                ..body(&vi, xi, Vec2::zeros())
+            };
+            let b = Body {
+                r_bound: r,
+                psi: pi,
+                ..body(&vj, xj, Vec2::zeros())
+            };
+            let mut st = PairState::new(Vec2::new(1.0, 0.0), 0);
+            let k = PairConsts::new(a.r_eq, a.mass, b.r_eq, b.mass);
+            let clip = &mut Default::default();
+            if polygon_contact(&law(), &a, &b, &k, &mut st, false, clip).is_some() {
+                continue;
+            }
+            // Move and turn both a little, then compare the skip with the full test.
+            let step = 10f64.powf(-7.0 + 5.0 * u());
+            let dxi = Vec2::new(u() - 0.5, u() - 0.5) * step;
+            let dxj = Vec2::new(u() - 0.5, u() - 0.5) * step;
+            let (dpi, dpj) = ((u() - 0.5) * step, (u() - 0.5) * step);
+            let (xi2, xj2) = (xi + dxi, xj + dxj);
+            let (vi2, vj2) = (ngon(n, r, xi2, pi + dpi), ngon(n, r, xj2, pi + dpj));
+            let (lim, lo_b) = extents_along(&vi2, &vj2, st.axis);
+            let separated = lo_b >= lim;
+            if st.still_separated(xj2 - xi2, pi + dpi, pi + dpj, r, r) {
+                skipped += 1;
+                assert!(separated, "skipped a pair that the test finds overlapping");
+            } else if separated {
+                moved_apart += 1;
+            } else {
+                caught += 1;
+            }
+        }
+        // The skip must be used, and the cases it declines must include overlaps.
+        assert!(
+            skipped > 200 && caught > 100,
+            "{skipped} {moved_apart} {caught}"
+        );
     }
 
     #[test]

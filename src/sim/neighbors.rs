@@ -155,11 +155,7 @@ impl NeighborList {
                     j,
                     beam,
                     consts,
-                    state: PairState {
-                        spring: 0.0,
-                        axis: d / d.norm(),
-                        edge: NO_EDGE,
-                    },
+                    state: PairState::new(d / d.norm(), NO_EDGE),
                 });
             }
         }

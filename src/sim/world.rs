@@ -50,6 +50,8 @@ struct Rec {
     r_eq: f64,
     /// Bounding radius, cm.
     r_bound: f64,
+    /// Rotation since the start, rad.
+    psi: f64,
     /// The range of its vertices in the vertex arrays.
     verts: (u32, u32),
 }
@@ -74,6 +76,7 @@ fn body<'a>(r: &Rec, verts: &'a [Vec2]) -> Body<'a> {
         mass: r.mass,
         r_eq: r.r_eq,
         r_bound: r.r_bound,
+        psi: r.psi,
     }
 }
 
@@ -211,6 +214,7 @@ impl World {
                 mass: p.mass,
                 r_eq: p.r_eq,
                 r_bound: p.r_bound,
+                psi: 0.0,
                 verts: (w[0], w[1]),
             })
             .collect();
@@ -343,7 +347,7 @@ impl World {
             *pos = c;
             *psi = p[0];
             let (s, co) = p[0].sin_cos();
-            (r.x, r.v, r.omega, r.rot) = (c, v, w, (co, s));
+            (r.x, r.v, r.omega, r.rot, r.psi) = (c, v, w, (co, s), p[0]);
             let (a, b) = (r.verts.0 as usize, r.verts.1 as usize);
             for (vert, l) in self.verts[a..b].iter_mut().zip(&self.local[a..b]) {
                 *vert = c + Vec2::new(co * l.x - s * l.y, s * l.x + co * l.y);
@@ -454,10 +458,14 @@ impl World {
             let (ri, rj) = (&rec[i], &rec[j]);
             let reach = ri.r_bound + rj.r_bound;
             let mut state = pair.state;
-            if (rj.x - ri.x).norm_squared() >= reach * reach {
+            let d = rj.x - ri.x;
+            if d.norm_squared() >= reach * reach {
                 if state.spring != 0.0 {
                     pair.state.spring = 0.0;
                 }
+                continue;
+            }
+            if state.still_separated(d, ri.psi, rj.psi, ri.r_bound, rj.r_bound) {
                 continue;
             }
             let bonded = pair.beam != NO_BEAM && !self.broken[pair.beam as usize];
