@@ -15,7 +15,7 @@ use super::fragments::{fragment_table, label_fragments};
 use super::integrator::{correct, predict, Dof};
 use super::neighbors::{NeighborList, NO_BEAM, NO_EDGE};
 use super::observe::{Break, RunOptions, RunResult, Sample, Snapshot, StopReason};
-use super::{Params, SimError, Vec2, MODEL_VERSION};
+use super::{Integrator, Params, SimError, Vec2, MODEL_VERSION};
 
 /// Energies of the current state, erg.
 #[derive(Debug, Clone, Copy, Default)]
@@ -320,18 +320,47 @@ impl World {
         self.update_kinematics();
     }
 
-    /// Copies positions and velocities out of the integrator state (into `pos`, `psi`
-    /// and the records), leaving the rotations and world vertices stale: what the end
-    /// of a step needs (the observables read positions and velocities; the next step's
-    /// forces start from its own [`World::update_kinematics`]).
-    fn update_velocities(&mut self) {
+    /// Corrects every degree of freedom with the loads of the step (and clears them),
+    /// then copies positions and velocities out of the integrator state (into `pos`,
+    /// `psi` and the records), leaving the rotations and world vertices stale: what
+    /// the end of a step needs (the observables read positions and velocities; the
+    /// next step's forces start from its own prediction).
+    fn correct_kinematics(&mut self, scheme: Integrator) {
+        let h = 0.5 * self.dt * self.dt;
         let inv_dt = 1.0 / self.dt;
-        let out = self.pos.iter_mut().zip(&mut self.psi);
-        for (([x, y, p], r), (pos, psi)) in self.g.iter().zip(&mut self.rec).zip(out) {
+        let statics = self.mass.iter().zip(&self.inertia);
+        let out = self
+            .rec
+            .iter_mut()
+            .zip(self.pos.iter_mut().zip(&mut self.psi));
+        let state = self.g.iter_mut().zip(&mut self.load).zip(statics);
+        for ((([x, y, p], l), (m, inertia)), (r, (pos, psi))) in state.zip(out) {
+            let a = l.f / *m;
+            correct(scheme, x, a.x, h);
+            correct(scheme, y, a.y, h);
+            correct(scheme, p, l.t / *inertia, h);
+            // The loads, once used, are cleared for the next step.
+            *l = Load {
+                f: Vec2::zeros(),
+                t: 0.0,
+            };
             let c = Vec2::new(x[0], y[0]);
             *pos = c;
             *psi = p[0];
             (r.x, r.v, r.omega) = (c, Vec2::new(x[1] * inv_dt, y[1] * inv_dt), p[1] * inv_dt);
+        }
+    }
+
+    /// Predicts every degree of freedom one step ahead and copies the predicted
+    /// kinematics out, as [`World::update_kinematics`] does, in the same pass.
+    fn predict_kinematics(&mut self, scheme: Integrator) {
+        let inv_dt = 1.0 / self.dt;
+        let out = self.pos.iter_mut().zip(&mut self.psi);
+        for (([x, y, p], r), (pos, psi)) in self.g.iter_mut().zip(&mut self.rec).zip(out) {
+            predict(scheme, x);
+            predict(scheme, y);
+            predict(scheme, p);
+            Self::kinematics(x, y, p, inv_dt, r, pos, psi, &mut self.verts, &self.local);
         }
     }
 
@@ -341,17 +370,35 @@ impl World {
         let inv_dt = 1.0 / self.dt;
         let out = self.pos.iter_mut().zip(&mut self.psi);
         for (([x, y, p], r), (pos, psi)) in self.g.iter().zip(&mut self.rec).zip(out) {
-            let c = Vec2::new(x[0], y[0]);
-            let v = Vec2::new(x[1] * inv_dt, y[1] * inv_dt);
-            let w = p[1] * inv_dt;
-            *pos = c;
-            *psi = p[0];
-            let (s, co) = p[0].sin_cos();
-            (r.x, r.v, r.omega, r.rot, r.psi) = (c, v, w, (co, s), p[0]);
-            let (a, b) = (r.verts.0 as usize, r.verts.1 as usize);
-            for (vert, l) in self.verts[a..b].iter_mut().zip(&self.local[a..b]) {
-                *vert = c + Vec2::new(co * l.x - s * l.y, s * l.x + co * l.y);
-            }
+            Self::kinematics(x, y, p, inv_dt, r, pos, psi, &mut self.verts, &self.local);
+        }
+    }
+
+    /// The kinematics of one polygon from its degrees of freedom `x`, `y`, `p`: the
+    /// record `r`, position `pos`, rotation `psi` and world vertices.
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn kinematics(
+        x: &Dof,
+        y: &Dof,
+        p: &Dof,
+        inv_dt: f64,
+        r: &mut Rec,
+        pos: &mut Vec2,
+        psi: &mut f64,
+        verts: &mut [Vec2],
+        local: &[Vec2],
+    ) {
+        let c = Vec2::new(x[0], y[0]);
+        let v = Vec2::new(x[1] * inv_dt, y[1] * inv_dt);
+        let w = p[1] * inv_dt;
+        *pos = c;
+        *psi = p[0];
+        let (s, co) = p[0].sin_cos();
+        (r.x, r.v, r.omega, r.rot, r.psi) = (c, v, w, (co, s), p[0]);
+        let (a, b) = (r.verts.0 as usize, r.verts.1 as usize);
+        for (vert, l) in verts[a..b].iter_mut().zip(&local[a..b]) {
+            *vert = c + Vec2::new(co * l.x - s * l.y, s * l.x + co * l.y);
         }
     }
 
@@ -366,12 +413,7 @@ impl World {
     /// Advances one time step.
     pub fn step(&mut self) {
         let scheme = self.params.integrator;
-        for [x, y, p] in &mut self.g {
-            predict(scheme, x);
-            predict(scheme, y);
-            predict(scheme, p);
-        }
-        self.update_kinematics();
+        self.predict_kinematics(scheme);
         if self.neighbors.needs_rebuild(&self.pos) {
             let (s, a) = (&self.adj_start, &self.adj);
             let (r_eq, mass) = (&self.r_eq, &self.mass);
@@ -386,22 +428,9 @@ impl World {
         self.beam_forces();
         self.contact_forces();
         self.plate_forces();
-        let h = 0.5 * self.dt * self.dt;
-        // The loads, once used, are cleared for the next step.
-        let statics = self.mass.iter().zip(&self.inertia);
-        for (([x, y, p], l), (m, inertia)) in self.g.iter_mut().zip(&mut self.load).zip(statics) {
-            let a = l.f / *m;
-            correct(scheme, x, a.x, h);
-            correct(scheme, y, a.y, h);
-            correct(scheme, p, l.t / *inertia, h);
-            *l = Load {
-                f: Vec2::zeros(),
-                t: 0.0,
-            };
-        }
+        self.correct_kinematics(scheme);
         self.step += 1;
         self.t = self.step as f64 * self.dt;
-        self.update_velocities();
     }
 
     fn beam_forces(&mut self) {
