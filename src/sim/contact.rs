@@ -1,5 +1,10 @@
 //! Contact forces: polygon-polygon overlap (elastic normal force, normal damping,
 //! Cundall-Strack friction) and the frictionless plate (MODEL.md section 2).
+//!
+//! A pair remembers the last axis that separated it (or its last contact normal) and
+//! tests it first; once the test finds a gap, the pair also remembers how far it may
+//! move before that axis can stop separating it ([`PairState::slack`]), so that a
+//! separated pair costs a few flops per step until it has moved that far.
 
 use super::clip::{
     below_plate, clip_convex_in, overlap_with_thickness, polygon_area_centroid, ClipOutput, Overlap,
