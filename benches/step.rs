@@ -9,20 +9,14 @@ use std::time::Instant;
 use shatter::sim::{Params, World};
 
 fn main() {
-    let mut steps: u64 = 3000;
     let args: Vec<String> = std::env::args().collect();
-    if let Some(k) = args.iter().position(|a| a == "--steps") {
-        steps = args
-            .get(k + 1)
-            .and_then(|s| s.parse().ok())
-            .unwrap_or(steps);
-    }
-    let mut radii = vec![10.0, 20.0, 30.0];
-    if let Some(k) = args.iter().position(|a| a == "--radius") {
-        if let Some(r) = args.get(k + 1).and_then(|s| s.parse().ok()) {
-            radii = vec![r];
-        }
-    }
+    // The value after `--name`, if it is there and parses.
+    let arg = |name: &str| {
+        let k = args.iter().position(|a| a == name)?;
+        args.get(k + 1)?.parse::<f64>().ok()
+    };
+    let steps = arg("--steps").map_or(3000, |s| s as u64);
+    let radii = arg("--radius").map_or(vec![10.0, 20.0, 30.0], |r| vec![r]);
     println!("radius_cm polygons beams dt_s steps seconds polygon_steps_per_second");
     for radius in radii {
         let p = Params {

@@ -22,8 +22,9 @@ pub struct Pair {
     pub beam: u32,
     /// The pair's constants for the contact law.
     pub consts: PairConsts,
-    /// Contact history; its facing edge is [`NO_EDGE`] until known (reset at every
-    /// rebuild, since the polygons may have turned).
+    /// Contact history, carried over by a rebuild except the facing edge: that is
+    /// [`NO_EDGE`] until known, and reset at every rebuild since the polygons may
+    /// have turned.
     pub state: PairState,
 }
 
@@ -166,8 +167,10 @@ impl NeighborList {
                 k += 1;
             }
             if k < self.old.len() && (self.old[k].i, self.old[k].j) == (p.i, p.j) {
-                p.state.spring = self.old[k].state.spring;
-                p.state.axis = self.old[k].state.axis;
+                p.state = PairState {
+                    edge: NO_EDGE,
+                    ..self.old[k].state
+                };
             }
         }
     }
@@ -218,8 +221,13 @@ mod tests {
         nl.rebuild(&pos, &rb, |_, _| (NO_BEAM, PairConsts::default()));
         assert_eq!(nl.pairs.len(), 2);
         nl.pairs[1].state.spring = 0.25;
+        nl.pairs[1].state.slack = 0.5;
+        nl.pairs[1].state.edge = 3;
         nl.rebuild(&pos, &rb, |_, _| (NO_BEAM, PairConsts::default()));
         assert_eq!(nl.pairs[1].state.spring, 0.25);
         assert_eq!(nl.pairs[0].state.spring, 0.0);
+        // The separation slack is carried too; the facing edge is found afresh.
+        assert_eq!(nl.pairs[1].state.slack, 0.5);
+        assert_eq!(nl.pairs[1].state.edge, NO_EDGE);
     }
 }

@@ -50,7 +50,8 @@ struct Rec {
     r_eq: f64,
     /// Bounding radius, cm.
     r_bound: f64,
-    /// Rotation since the start, rad.
+    /// Rotation since the start, rad, of the predicted state (the one `rot` and the
+    /// world vertices are of).
     psi: f64,
     /// The range of its vertices in the vertex arrays.
     verts: (u32, u32),
