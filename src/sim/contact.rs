@@ -24,8 +24,8 @@ pub struct ContactLaw {
     pub k_t: f64,
     /// Time step, s.
     pub dt: f64,
-    /// Compute the overlap's thickness for an accurate [`ContactForce::energy`]
-    /// (slower; for energy checks, not the step loop).
+    /// Compute [`ContactForce::energy`], with the overlap's thickness for accuracy
+    /// (slower; for energy checks, not the step loop, which leaves it 0).
     pub with_energy: bool,
 }
 
@@ -80,7 +80,8 @@ pub struct ContactForce {
     pub force_j: Vec2,
     /// Elastic energy estimate, erg: `E A delta / (L_c (p + 1))`, exact when the
     /// overlap grows as `A ~ delta^p` with the penetration `delta` along the normal,
-    /// `p = |S1 S2| delta / A` (1 for parallel edges, 2 for a wedge).
+    /// `p = |S1 S2| delta / A` (1 for parallel edges, 2 for a wedge). 0 unless the
+    /// law asks for it ([`ContactLaw::with_energy`]).
     pub energy: f64,
 }
 
@@ -282,7 +283,8 @@ pub fn polygon_contact(
     Some(ContactForce {
         point: c,
         force_j: force,
-        energy: {
+        // Only the energy checks read it: the step loop skips its divisions.
+        energy: if law.with_energy {
             let delta = if thickness > 0.0 {
                 thickness
             } else {
@@ -290,6 +292,8 @@ pub fn polygon_contact(
             };
             let p = (line * delta / area).clamp(1.0, 2.0);
             law.modulus * area * delta / (l_c * (p + 1.0))
+        } else {
+            0.0
         },
     })
 }
