@@ -6,9 +6,16 @@
 //!
 //! On a logarithmic axis points with a non-positive coordinate are left out, and an
 //! error bar reaching below zero is cut at the lower edge of the axis.
+//!
+//! Nothing written hides the data: the legend goes to the first corner (upper right,
+//! upper left, lower right, lower left, then the middles of the sides) where it covers
+//! no point, error bar, line or marker label, and beside the chart when there is none.
+//! The labels of the markers on one line form a stack, beside the line (right, else
+//! left) and as high as it can go without covering anything drawn.
 
 use std::path::Path;
 
+use plotters::chart::SeriesAnno;
 use plotters::coord::combinators::{BindKeyPoints, LogCoord, WithKeyPoints};
 use plotters::coord::ranged1d::{AsRangedCoord, Ranged, ValueFormatter};
 use plotters::coord::types::RangedCoordf64;
@@ -241,6 +248,8 @@ fn usable(v: f64, scale: AxisScale) -> bool {
 }
 
 /// Data range of `values` on `scale`, padded by 5 % (of the decades, on a log axis).
+/// Values that differ by rounding alone (1e-9 relative: e.g. v0 sin theta at one
+/// v_n) count as one value, which gets a range around it.
 fn padded_range(values: impl Iterator<Item = f64>, scale: AxisScale) -> Option<(f64, f64)> {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in values.filter(|v| usable(*v, scale)) {
@@ -249,6 +258,10 @@ fn padded_range(values: impl Iterator<Item = f64>, scale: AxisScale) -> Option<(
     }
     if lo > hi {
         return None;
+    }
+    if hi - lo <= 1e-9 * lo.abs().max(hi.abs()) {
+        let mid = 0.5 * (lo + hi);
+        (lo, hi) = (mid, mid);
     }
     Some(match scale {
         AxisScale::Linear => {
@@ -319,25 +332,42 @@ pub fn render_svg(plot: &Plot) -> Result<String, PlotError> {
     let (Some(xr), Some(yr)) = (x_range, y_range) else {
         return Err(PlotError::NoData(plot.title.clone()));
     };
-    let mut svg = String::new();
-    {
-        let root = SVGBackend::with_string(&mut svg, plot.size).into_drawing_area();
-        let x_lin: RangedCoordf64 = (xr.0..xr.1).into();
-        let y_lin: RangedCoordf64 = (yr.0..yr.1).into();
-        let result = match (plot.x_scale, plot.y_scale) {
-            (AxisScale::Linear, AxisScale::Linear) => draw(&root, plot, x_lin, y_lin, yr.0),
-            (AxisScale::Linear, AxisScale::Log) => draw(&root, plot, x_lin, log_axis(yr), yr.0),
-            (AxisScale::Log, AxisScale::Linear) => draw(&root, plot, log_axis(xr), y_lin, yr.0),
-            (AxisScale::Log, AxisScale::Log) => draw(&root, plot, log_axis(xr), log_axis(yr), yr.0),
+    // First with the legend inside the chart; again with it beside the chart when no
+    // place inside is free.
+    let mut beside = false;
+    loop {
+        let mut svg = String::new();
+        let placed = {
+            let root = SVGBackend::with_string(&mut svg, plot.size).into_drawing_area();
+            let x_lin: RangedCoordf64 = (xr.0..xr.1).into();
+            let y_lin: RangedCoordf64 = (yr.0..yr.1).into();
+            let (x_log, y_log) = (|| log_axis(xr), || log_axis(yr));
+            let result = match (plot.x_scale, plot.y_scale) {
+                (AxisScale::Linear, AxisScale::Linear) => {
+                    draw(&root, plot, x_lin, y_lin, yr.0, beside)
+                }
+                (AxisScale::Linear, AxisScale::Log) => {
+                    draw(&root, plot, x_lin, y_log(), yr.0, beside)
+                }
+                (AxisScale::Log, AxisScale::Linear) => {
+                    draw(&root, plot, x_log(), y_lin, yr.0, beside)
+                }
+                (AxisScale::Log, AxisScale::Log) => {
+                    draw(&root, plot, x_log(), y_log(), yr.0, beside)
+                }
+            };
+            result
+                .and_then(|placed| root.present().map(|()| placed).map_err(|e| e.to_string()))
+                .map_err(|reason| PlotError::Draw {
+                    title: plot.title.clone(),
+                    reason,
+                })?
         };
-        result
-            .and_then(|()| root.present().map_err(|e| e.to_string()))
-            .map_err(|reason| PlotError::Draw {
-                title: plot.title.clone(),
-                reason,
-            })?;
+        if placed || beside {
+            return Ok(svg);
+        }
+        beside = true;
     }
-    Ok(svg)
 }
 
 /// Writes `plot` as an SVG file at `path`.
@@ -349,15 +379,89 @@ pub fn write_svg(plot: &Plot, path: &Path) -> Result<(), PlotError> {
     })
 }
 
+/// Font of the legend and the marker labels.
+const LABEL_FONT: (&str, u32) = ("sans-serif", 13);
+/// Gap between the chart and a legend beside it, pixels.
+const LEGEND_GAP: i32 = 8;
+
+/// Size in pixels of the legend of `labels`, as plotters lays it out (30 pixels of
+/// sample line, 10 of margin all round).
+fn legend_size(labels: &[&str]) -> (i32, i32) {
+    let font: TextStyle = LABEL_FONT.into_font().into();
+    let mut text = MultiLineText::<_, &str>::new((0, 0), &font);
+    for l in labels {
+        text.push_line(*l);
+    }
+    let (w, h) = text.estimate_dimension().unwrap_or((
+        8 * labels.iter().map(|l| l.len()).max().unwrap_or(0) as i32,
+        16,
+    ));
+    (w + 30 + 20, h + 20)
+}
+
+/// Size in pixels of one marker label.
+fn label_size(label: &str) -> (i32, i32) {
+    let font: TextStyle = LABEL_FONT.into_font().into();
+    let (w, h) = font
+        .font
+        .box_size(label)
+        .map_or((8 * label.len() as i32, 14), |(w, h)| (w as i32, h as i32));
+    (w, h)
+}
+
+/// Pixels (relative to the plotting area) where something is drawn, sampled every
+/// few pixels along lines and error bars, and how many of them fall in a box.
+#[derive(Default)]
+struct Drawn {
+    pixels: Vec<(i32, i32)>,
+}
+
+impl Drawn {
+    const STEP: f64 = 3.0;
+
+    fn point(&mut self, p: (i32, i32)) {
+        self.pixels.push(p);
+    }
+
+    fn segment(&mut self, a: (i32, i32), b: (i32, i32)) {
+        let (dx, dy) = ((b.0 - a.0) as f64, (b.1 - a.1) as f64);
+        let n = ((dx.hypot(dy) / Self::STEP).ceil() as usize).clamp(1, 10_000);
+        for k in 0..=n {
+            let t = k as f64 / n as f64;
+            self.pixels
+                .push((a.0 + (dx * t).round() as i32, a.1 + (dy * t).round() as i32));
+        }
+    }
+
+    fn block(&mut self, (x0, y0): (i32, i32), (w, h): (i32, i32)) {
+        for y in (y0..=y0 + h).step_by(3) {
+            self.segment((x0, y), (x0 + w, y));
+        }
+    }
+
+    /// How many drawn pixels lie in the box at `(x0, y0)` of size `(w, h)`, widened
+    /// by 2 pixels.
+    fn count(&self, (x0, y0): (i32, i32), (w, h): (i32, i32)) -> usize {
+        let (x0, y0, x1, y1) = (x0 - 2, y0 - 2, x0 + w + 2, y0 + h + 2);
+        self.pixels
+            .iter()
+            .filter(|(x, y)| (x0..=x1).contains(x) && (y0..=y1).contains(y))
+            .count()
+    }
+}
+
 /// Draws the chart on `root` with the given axis specifications; `y_floor` is the
-/// lower end of the y axis (where cut error bars end).
+/// lower end of the y axis (where cut error bars end). The legend goes beside the
+/// chart with `beside`; otherwise it goes to a free place inside, and without one
+/// nothing is drawn and the result is false (draw again with `beside`).
 fn draw<X, Y>(
     root: &DrawingArea<SVGBackend<'_>, plotters::coord::Shift>,
     plot: &Plot,
     x_spec: X,
     y_spec: Y,
     y_floor: f64,
-) -> Result<(), String>
+    beside: bool,
+) -> Result<bool, String>
 where
     X: AsRangedCoord<Value = f64>,
     Y: AsRangedCoord<Value = f64>,
@@ -365,14 +469,146 @@ where
     Y::CoordDescType: Ranged<ValueType = f64> + ValueFormatter<f64>,
 {
     let err = |e: &dyn std::fmt::Display| e.to_string();
+    let labels: Vec<&str> = plot
+        .series
+        .iter()
+        .map(|s| s.label.as_str())
+        .filter(|l| !l.is_empty())
+        .collect();
+    let legend = (!labels.is_empty()).then(|| legend_size(&labels));
     root.fill(&WHITE).map_err(|e| err(&e))?;
-    let mut chart = ChartBuilder::on(root)
+    // Beside the chart: the legend's strip at the right of the root.
+    let (chart_area, strip) = match legend {
+        Some((w, _)) if beside => {
+            let (left, right) = root.split_horizontally(plot.size.0 as i32 - w - 12);
+            (left, Some(right))
+        }
+        _ => (root.clone(), None),
+    };
+    let mut samples: Vec<(&str, Sample)> = Vec::new();
+    let mut chart = ChartBuilder::on(&chart_area)
         .caption(&plot.title, ("sans-serif", 20))
         .margin(12)
+        .margin_right(if strip.is_some() { LEGEND_GAP } else { 12 })
         .x_label_area_size(46)
         .y_label_area_size(70)
         .build_cartesian_2d(x_spec, y_spec)
         .map_err(|e| err(&e))?;
+    let base = chart.plotting_area().get_base_pixel();
+    let (area_w, area_h) = {
+        let (w, h) = chart.plotting_area().dim_in_pixel();
+        (w as i32, h as i32)
+    };
+    let (y_lo_axis, y_hi_axis) = {
+        let r = chart.y_range();
+        (r.start, r.end)
+    };
+    // Where the series and marker lines go, and the marker labels' offsets from the
+    // tops of their lines.
+    let mut drawn = Drawn::default();
+    let mut label_at = Vec::new();
+    {
+        let pixel = |x: f64, y: f64| {
+            let (px, py) = chart.backend_coord(&(x, y));
+            (px - base.0, py - base.1)
+        };
+        for s in &plot.series {
+            let pts: Vec<&PlotPoint> = s
+                .points
+                .iter()
+                .filter(|p| usable(p.x, plot.x_scale) && usable(p.y, plot.y_scale))
+                .collect();
+            for p in &pts {
+                drawn.point(pixel(p.x, p.y));
+                if let Some(e) = p.y_err {
+                    let lo = if usable(p.y - e.abs(), plot.y_scale) {
+                        p.y - e.abs()
+                    } else {
+                        y_floor
+                    };
+                    drawn.segment(pixel(p.x, lo), pixel(p.x, p.y + e.abs()));
+                }
+            }
+            if matches!(s.style, SeriesStyle::Line | SeriesStyle::LineAndMarkers) {
+                for w in pts.windows(2) {
+                    drawn.segment(pixel(w[0].x, w[0].y), pixel(w[1].x, w[1].y));
+                }
+            }
+        }
+        let tops: Vec<(i32, i32)> = plot.markers.iter().map(|m| pixel(m.x, y_hi_axis)).collect();
+        for (m, &top) in plot.markers.iter().zip(&tops) {
+            drawn.segment(top, pixel(m.x, y_lo_axis));
+        }
+        // Markers on the same pixel column share one stack of labels. A stack goes to
+        // the first place beside its line (right, else left), from the top down, that
+        // covers nothing drawn (lines, points, other labels); else to the top, on the
+        // side that covers less.
+        label_at.resize(plot.markers.len(), (4, 4));
+        let mut placed = vec![false; plot.markers.len()];
+        for k in 0..plot.markers.len() {
+            if placed[k] {
+                continue;
+            }
+            let top = tops[k];
+            let group: Vec<usize> = (k..plot.markers.len())
+                .filter(|&j| !placed[j] && (tops[j].0 - top.0).abs() <= 1)
+                .collect();
+            let w = group
+                .iter()
+                .map(|&j| label_size(&plot.markers[j].label).0)
+                .max()
+                .unwrap_or(0);
+            let h = 15 * group.len() as i32;
+            // (outside the chart, pixels covered) of the stack at offset (dx, dy).
+            let cost = |(dx, dy): (i32, i32)| {
+                let x0 = top.0 + dx;
+                let inside = x0 >= 0 && x0 + w <= area_w && top.1 + dy + h <= area_h;
+                (!inside, drawn.count((x0, top.1 + dy), (w, h)))
+            };
+            let free = (4..area_h - h)
+                .step_by(5)
+                .flat_map(|y| [(4, y), (-4 - w, y)])
+                .find(|&off| cost(off) == (false, 0));
+            let off = free.unwrap_or_else(|| {
+                let (right, left) = ((4, 4), (-4 - w, 4));
+                if cost(left) < cost(right) {
+                    left
+                } else {
+                    right
+                }
+            });
+            drawn.block((top.0 + off.0, top.1 + off.1), (w, h));
+            for (n, &j) in group.iter().enumerate() {
+                label_at[j] = (off.0, off.1 + 15 * n as i32);
+                placed[j] = true;
+            }
+        }
+    }
+    // The first free place of the legend inside the chart, if any.
+    let legend_at = legend.and_then(|(w, h)| {
+        if beside {
+            return Some(SeriesLabelPosition::Coordinate(0, 0));
+        }
+        let (g, xs, ys) = (5, area_w - w - 5, area_h - h - 5);
+        let (xm, ym) = ((area_w - w) / 2, (area_h - h) / 2);
+        let places = [
+            (SeriesLabelPosition::UpperRight, (xs, g)),
+            (SeriesLabelPosition::UpperLeft, (g, g)),
+            (SeriesLabelPosition::LowerRight, (xs, ys)),
+            (SeriesLabelPosition::LowerLeft, (g, ys)),
+            (SeriesLabelPosition::MiddleRight, (xs, ym)),
+            (SeriesLabelPosition::MiddleLeft, (g, ym)),
+            (SeriesLabelPosition::UpperMiddle, (xm, g)),
+            (SeriesLabelPosition::LowerMiddle, (xm, ys)),
+        ];
+        places
+            .into_iter()
+            .find(|&(_, at)| at.0 >= 0 && at.1 >= 0 && drawn.count(at, (w, h)) == 0)
+            .map(|(p, _)| p)
+    });
+    if legend.is_some() && legend_at.is_none() {
+        return Ok(false);
+    }
     chart
         .configure_mesh()
         .x_desc(plot.x_label.as_str())
@@ -387,10 +623,6 @@ where
         .bold_line_style(BLACK.mix(0.08))
         .draw()
         .map_err(|e| err(&e))?;
-    let (y_lo_axis, y_hi_axis) = {
-        let r = chart.y_range();
-        (r.start, r.end)
-    };
     for (i, s) in plot.series.iter().enumerate() {
         let color = PALETTE[s.colour.unwrap_or(i) % PALETTE.len()];
         let pts: Vec<&PlotPoint> = s
@@ -436,52 +668,33 @@ where
         } else {
             color.mix(0.0).filled()
         };
-        let legend_line = move |x: i32, y: i32| {
-            EmptyElement::at((x, y)) + PathElement::new(vec![(0, 0), (20, 0)], line_style)
+        let stroke = if markers {
+            color.stroke_width(2)
+        } else {
+            color.mix(0.0).stroke_width(0)
+        };
+        let sample = Sample {
+            shape,
+            line: line_style,
+            fill,
+            stroke,
         };
         // The marker series carries the legend entry (invisible markers for a line).
         let anno = match shape {
-            0 => {
-                let a = chart
-                    .draw_series(xy().map(|c| Circle::new(c, 3, fill)))
-                    .map_err(|e| err(&e))?;
-                if !s.label.is_empty() {
-                    a.label(s.label.as_str())
-                        .legend(move |(x, y)| legend_line(x, y) + Circle::new((10, 0), 3, fill));
-                }
-                Ok(())
+            0 => chart.draw_series(xy().map(|c| Circle::new(c, 3, fill))),
+            1 => chart.draw_series(xy().map(|c| TriangleMarker::new(c, 4, fill))),
+            _ => chart.draw_series(xy().map(|c| Cross::new(c, 4, stroke))),
+        }
+        .map_err(|e| err(&e))?;
+        if !s.label.is_empty() {
+            if beside {
+                samples.push((s.label.as_str(), sample));
+            } else {
+                sample.attach(anno, &s.label);
             }
-            1 => {
-                let a = chart
-                    .draw_series(xy().map(|c| TriangleMarker::new(c, 4, fill)))
-                    .map_err(|e| err(&e))?;
-                if !s.label.is_empty() {
-                    a.label(s.label.as_str()).legend(move |(x, y)| {
-                        legend_line(x, y) + TriangleMarker::new((10, 0), 4, fill)
-                    });
-                }
-                Ok(())
-            }
-            _ => {
-                let stroke = if markers {
-                    color.stroke_width(2)
-                } else {
-                    color.mix(0.0).stroke_width(0)
-                };
-                let a = chart
-                    .draw_series(xy().map(|c| Cross::new(c, 4, stroke)))
-                    .map_err(|e| err(&e))?;
-                if !s.label.is_empty() {
-                    a.label(s.label.as_str())
-                        .legend(move |(x, y)| legend_line(x, y) + Cross::new((10, 0), 4, stroke));
-                }
-                Ok::<(), String>(())
-            }
-        };
-        anno?;
+        }
     }
-    // Marker labels stagger downwards so that close lines keep readable labels.
-    for (k, m) in plot.markers.iter().enumerate() {
+    for (m, off) in plot.markers.iter().zip(label_at) {
         let style = ShapeStyle::from(&BLACK.mix(0.6)).stroke_width(1);
         chart
             .draw_series([PathElement::new(
@@ -491,24 +704,73 @@ where
             .map_err(|e| err(&e))?;
         chart
             .draw_series([EmptyElement::at((m.x, y_hi_axis))
-                + Text::new(
-                    m.label.clone(),
-                    (4, 4 + 15 * k as i32),
-                    ("sans-serif", 13).into_font().color(&BLACK),
-                )])
+                + Text::new(m.label.clone(), off, LABEL_FONT.into_font().color(&BLACK))])
             .map_err(|e| err(&e))?;
     }
-    if plot.series.iter().any(|s| !s.label.is_empty()) {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font(("sans-serif", 13))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.4))
-            .draw()
-            .map_err(|e| err(&e))?;
+    match (legend_at, strip) {
+        (Some(at), Some(strip)) => {
+            // A bare chart on the strip, its top level with the plot's, holds the
+            // legend entries only.
+            let mut side = ChartBuilder::on(&strip)
+                .margin_top(base.1)
+                .build_cartesian_2d(0.0..1.0, 0.0..1.0)
+                .map_err(|e| err(&e))?;
+            for (label, sample) in samples {
+                let anno = side
+                    .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+                    .map_err(|e| err(&e))?;
+                sample.attach(anno, label);
+            }
+            side.configure_series_labels()
+                .position(at)
+                .label_font(LABEL_FONT)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK.mix(0.4))
+                .draw()
+                .map_err(|e| err(&e))?;
+        }
+        (Some(at), None) => {
+            chart
+                .configure_series_labels()
+                .position(at)
+                .label_font(LABEL_FONT)
+                .background_style(WHITE.mix(0.85))
+                .border_style(BLACK.mix(0.4))
+                .draw()
+                .map_err(|e| err(&e))?;
+        }
+        _ => {}
     }
-    Ok(())
+    Ok(true)
+}
+
+/// How a series' legend entry is drawn: a 20-pixel line (invisible for markers
+/// alone) through its marker.
+#[derive(Clone, Copy)]
+struct Sample {
+    /// 0 circle, 1 triangle, 2 cross.
+    shape: usize,
+    line: ShapeStyle,
+    fill: ShapeStyle,
+    stroke: ShapeStyle,
+}
+
+impl Sample {
+    /// Gives the series of `anno` the legend entry `label` with this sample.
+    fn attach<'a, DB: DrawingBackend + 'a>(self, anno: &mut SeriesAnno<'a, DB>, label: &str) {
+        let Sample {
+            line, fill, stroke, ..
+        } = self;
+        let base = move |(x, y): (i32, i32)| {
+            EmptyElement::at((x, y)) + PathElement::new(vec![(0, 0), (20, 0)], line)
+        };
+        let anno = anno.label(label);
+        match self.shape {
+            0 => anno.legend(move |p| base(p) + Circle::new((10, 0), 3, fill)),
+            1 => anno.legend(move |p| base(p) + TriangleMarker::new((10, 0), 4, fill)),
+            _ => anno.legend(move |p| base(p) + Cross::new((10, 0), 4, stroke)),
+        };
+    }
 }
 
 #[cfg(test)]
@@ -600,6 +862,164 @@ mod tests {
             // Tick labels are written as text too.
             assert!(texts.len() > 10, "{texts:?}");
         }
+    }
+
+    /// A box (x0, y0, x1, y1), pixels.
+    type Corners = (f64, f64, f64, f64);
+
+    /// The legend's box and the centres of the circle markers, pixels.
+    fn legend_and_circles(svg: &str) -> (Corners, Vec<(f64, f64)>) {
+        let attr = |tag: &str, name: &str| -> f64 {
+            let k = tag.find(&format!(" {name}=\"")).expect(name) + name.len() + 3;
+            tag[k..k + tag[k..].find('"').unwrap()].parse().unwrap()
+        };
+        let rect = svg
+            .split('<')
+            .find(|t| t.starts_with("rect") && t.contains("opacity=\"0.85\""))
+            .expect("a legend");
+        let (x, y) = (attr(rect, "x"), attr(rect, "y"));
+        let legend = (x, y, x + attr(rect, "width"), y + attr(rect, "height"));
+        // The data's circles: those drawn before the legend (which has its own).
+        let before = &svg[..svg.find("opacity=\"0.85\"").unwrap()];
+        let circles = before
+            .split('<')
+            .filter(|t| t.starts_with("circle"))
+            .map(|t| (attr(t, "cx"), attr(t, "cy")))
+            .collect();
+        (legend, circles)
+    }
+
+    fn grid_plot(corners: &[(f64, f64)]) -> Plot {
+        // A few points in each of the given corners of the unit square.
+        let mut pts = vec![PlotPoint::new(0.5, 0.5)];
+        for &(cx, cy) in corners {
+            for k in 0..5 {
+                let d = 0.02 * k as f64;
+                pts.push(PlotPoint::new(cx + d * (0.5 - cx), cy + d * (0.5 - cy)));
+            }
+        }
+        let mut plot = Plot::new("corners", "x", "y").series(Series::new(
+            "a long legend entry",
+            pts,
+            SeriesStyle::Markers,
+        ));
+        plot.x_range = Some((0.0, 1.0));
+        plot.y_range = Some((0.0, 1.0));
+        plot
+    }
+
+    #[test]
+    fn the_legend_goes_where_it_hides_no_point() {
+        let inside = |(x0, y0, x1, y1): Corners, (x, y): (f64, f64)| {
+            x >= x0 - 3.0 && x <= x1 + 3.0 && y >= y0 - 3.0 && y <= y1 + 3.0
+        };
+        // Points in the upper right corner: the legend moves to the upper left.
+        let svg = render_svg(&grid_plot(&[(0.98, 0.98)])).unwrap();
+        let (legend, circles) = legend_and_circles(&svg);
+        assert!(legend.0 < 200.0 && legend.1 < 100.0, "{legend:?}");
+        assert!(!circles.iter().any(|&c| inside(legend, c)));
+        // Points in every corner and side: beside the chart, right of every point.
+        let all = [0.02, 0.5, 0.98];
+        let corners: Vec<(f64, f64)> = all
+            .iter()
+            .flat_map(|&x| all.iter().map(move |&y| (x, y)))
+            .collect();
+        let svg = render_svg(&grid_plot(&corners)).unwrap();
+        assert_balanced(&svg);
+        let (legend, circles) = legend_and_circles(&svg);
+        let right = circles.iter().map(|c| c.0).fold(f64::MIN, f64::max);
+        assert!(
+            legend.0 > right + 5.0,
+            "{legend:?} vs points up to x = {right}"
+        );
+        assert!(legend.2 <= 720.0, "{legend:?}");
+        assert!(texts_include(&svg, "a long legend entry"));
+    }
+
+    fn texts_include(svg: &str, want: &str) -> bool {
+        text_elements(svg).iter().any(|t| t == want)
+    }
+
+    #[test]
+    fn marker_labels_on_one_line_stack_and_avoid_points() {
+        // A point right of the marker near the top: its labels go left or lower.
+        let mut plot = Plot::new("markers", "x", "y")
+            .series(Series::new(
+                "",
+                vec![PlotPoint::new(0.55, 0.97), PlotPoint::new(0.0, 0.0)],
+                SeriesStyle::Markers,
+            ))
+            .marker(0.5, "first label")
+            .marker(0.5, "second label");
+        plot.x_range = Some((0.0, 1.0));
+        plot.y_range = Some((0.0, 1.0));
+        let svg = render_svg(&plot).unwrap();
+        let pos = |label: &str| -> (f64, f64) {
+            let t = svg
+                .split("<text")
+                .find(|t| {
+                    t.contains(&format!(">{label}</text>")) || t.contains(&format!(">\n{label}"))
+                })
+                .unwrap_or_else(|| panic!("no {label}"));
+            let num = |name: &str| -> f64 {
+                let k = t.find(&format!(" {name}=\"")).unwrap() + name.len() + 3;
+                t[k..k + t[k..].find('"').unwrap()].parse().unwrap()
+            };
+            (num("x"), num("y"))
+        };
+        let (a, b) = (pos("first label"), pos("second label"));
+        // One stack: same x, 15 pixels apart.
+        assert_eq!(a.0, b.0);
+        assert_eq!(b.1 - a.1, 15.0);
+        // The line is at x = 0.5, about 395 pixels; the point at 0.55 (31 pixels to
+        // its right) near the top: labels to the right at the top would cover it, so
+        // they go left (or lower).
+        let line_x = 82.0 + 0.5 * (708.0 - 82.0);
+        assert!(a.0 < line_x - 4.0 || a.1 > 80.0, "labels at {a:?}, {b:?}");
+        // Without the point they stay at the top right of the line.
+        plot.series[0].points.remove(0);
+        let svg = render_svg(&plot).unwrap();
+        let t = svg
+            .split("<text")
+            .find(|t| t.contains("first label"))
+            .unwrap();
+        let k = t.find(" x=\"").unwrap() + 4;
+        let x: f64 = t[k..k + t[k..].find('"').unwrap()].parse().unwrap();
+        assert!(x > line_x, "label at x = {x}");
+    }
+
+    #[test]
+    fn values_equal_up_to_rounding_get_a_readable_axis() {
+        let pts = [500.0, 500.0000000001, 499.99999999995]
+            .iter()
+            .zip([1.0, 2.0, 3.0])
+            .map(|(&x, y)| PlotPoint::new(x, y))
+            .collect();
+        let plot = Plot::new("one v_n", "v_n (cm/s)", "y").series(Series::new(
+            "",
+            pts,
+            SeriesStyle::Markers,
+        ));
+        let svg = render_svg(&plot).unwrap();
+        // The numeric texts and their heights: the x ticks are the lowest row.
+        let ticks: Vec<(f64, String)> = svg
+            .split("<text")
+            .skip(1)
+            .filter_map(|t| {
+                let k = t.find(" y=\"")? + 4;
+                let y: f64 = t[k..k + t[k..].find('"')?].parse().ok()?;
+                let body = t[t.find('>')? + 1..t.find("</text>")?].trim().to_string();
+                body.parse::<f64>().is_ok().then_some((y, body))
+            })
+            .collect();
+        let bottom = ticks.iter().map(|t| t.0).fold(f64::MIN, f64::max);
+        let x_ticks: std::collections::BTreeSet<&str> = ticks
+            .iter()
+            .filter(|t| t.0 == bottom)
+            .map(|t| t.1.as_str())
+            .collect();
+        assert!(x_ticks.len() >= 4, "x ticks {x_ticks:?}");
+        assert!(x_ticks.contains("500"), "x ticks {x_ticks:?}");
     }
 
     #[test]
