@@ -721,27 +721,31 @@ where
                     .map_err(|e| err(&e))?;
                 sample.attach(anno, label);
             }
-            side.configure_series_labels()
-                .position(at)
-                .label_font(LABEL_FONT)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK.mix(0.4))
-                .draw()
-                .map_err(|e| err(&e))?;
+            draw_legend(&mut side, at)?;
         }
-        (Some(at), None) => {
-            chart
-                .configure_series_labels()
-                .position(at)
-                .label_font(LABEL_FONT)
-                .background_style(WHITE.mix(0.85))
-                .border_style(BLACK.mix(0.4))
-                .draw()
-                .map_err(|e| err(&e))?;
-        }
+        (Some(at), None) => draw_legend(&mut chart, at)?,
         _ => {}
     }
     Ok(true)
+}
+
+/// Draws the legend of the series of `chart` at `at`.
+fn draw_legend<'a, DB, CT>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    at: SeriesLabelPosition,
+) -> Result<(), String>
+where
+    DB: DrawingBackend + 'a,
+    CT: CoordTranslate,
+{
+    chart
+        .configure_series_labels()
+        .position(at)
+        .label_font(LABEL_FONT)
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK.mix(0.4))
+        .draw()
+        .map_err(|e| e.to_string())
 }
 
 /// How a series' legend entry is drawn: a 20-pixel line (invisible for markers
