@@ -13,8 +13,12 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
-use rusqlite::types::ValueRef;
-use rusqlite::{Connection, OpenFlags};
+use rusqlite::Connection;
+
+// The helpers of the CLI tests (binary, database reads, digests), shared.
+#[path = "cli/util.rs"]
+mod util;
+use util::{bin, db, digest, dump, int};
 
 /// How long the real Slurm test waits for the array and the merge.
 const SLURM_WAIT: Duration = Duration::from_secs(300);
@@ -28,12 +32,6 @@ description = \"tests/slurm.rs\"\n\
 const JOBS: i64 = 12;
 const TASKS: u32 = 4;
 
-fn shatter() -> Command {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_shatter"));
-    c.env_remove("RUST_LOG");
-    c
-}
-
 fn check(out: Output, what: &str) -> String {
     assert!(
         out.status.success(),
@@ -46,7 +44,7 @@ fn check(out: Output, what: &str) -> String {
 }
 
 fn ok(args: &[&str], dir: &Path) -> String {
-    let out = shatter()
+    let out = bin()
         .args(args)
         .current_dir(dir)
         .output()
@@ -59,60 +57,10 @@ fn on_path(program: &str) -> bool {
         .is_some_and(|path| std::env::split_paths(&path).any(|dir| dir.join(program).is_file()))
 }
 
-fn open(path: &Path) -> Connection {
-    Connection::open_with_flags(path, OpenFlags::SQLITE_OPEN_READ_ONLY)
-        .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
-}
-
-fn int(conn: &Connection, sql: &str) -> i64 {
-    conn.query_row(sql, [], |r| r.get(0))
-        .unwrap_or_else(|e| panic!("{sql}: {e}"))
-}
-
-/// Every row of `sql`, cells as text (floats by their bits).
-fn dump(conn: &Connection, sql: &str) -> Vec<String> {
-    let mut stmt = conn.prepare(sql).unwrap_or_else(|e| panic!("{sql}: {e}"));
-    let n = stmt.column_count();
-    let mut rows = stmt.query([]).unwrap();
-    let mut out = Vec::new();
-    while let Some(row) = rows.next().unwrap() {
-        let cells: Vec<String> = (0..n)
-            .map(|i| match row.get_ref(i).unwrap() {
-                ValueRef::Real(x) => format!("{:016x}", x.to_bits()),
-                ValueRef::Integer(i) => i.to_string(),
-                ValueRef::Text(t) => String::from_utf8_lossy(t).into_owned(),
-                ValueRef::Null => "NULL".into(),
-                ValueRef::Blob(b) => format!("{b:?}"),
-            })
-            .collect();
-        out.push(cells.join("|"));
-    }
-    out
-}
-
-/// Every row of every table, for "nothing changed".
-fn digest(path: &Path) -> Vec<String> {
-    let conn = open(path);
-    let mut all = Vec::new();
-    for t in [
-        "campaigns",
-        "campaign_jobs",
-        "jobs",
-        "runs",
-        "fragments",
-        "series",
-        "breaks",
-    ] {
-        all.push(format!("table {t}"));
-        all.extend(dump(&conn, &format!("SELECT * FROM {t} ORDER BY 1, 2")));
-    }
-    all
-}
-
 /// The merged database holds every job of the campaign exactly once, done, with the
 /// same observables, fragments, series and breaks as the local run; `status` works.
 fn assert_matches_local(merged: &Path, local: &Path, dir: &Path) {
-    let m = open(merged);
+    let m = db(merged);
     assert_eq!(int(&m, "SELECT count(*) FROM jobs"), JOBS);
     assert_eq!(int(&m, "SELECT count(DISTINCT key) FROM jobs"), JOBS);
     assert_eq!(
@@ -132,7 +80,7 @@ fn assert_matches_local(merged: &Path, local: &Path, dir: &Path) {
         0,
         "provenance copied"
     );
-    let l = open(local);
+    let l = db(local);
     // Observables (all but the timings), key by key.
     let observables = "SELECT key, model_version, n_polygons, n_beams, n_broken, damage_ratio,
         n_fragments, m_total, m_max, m_2nd, moment_1, moment_2, m_avg, e0, e_kinetic_final,
@@ -409,7 +357,7 @@ fn merge_refuses_another_schema_version_by_name() {
             .unwrap();
         c.pragma_update(None, "user_version", v + 1).unwrap();
     }
-    let out = shatter()
+    let out = bin()
         .args(["merge", "1.sqlite", "--into", "all.sqlite"])
         .current_dir(dir)
         .output()
@@ -420,7 +368,7 @@ fn merge_refuses_another_schema_version_by_name() {
     assert!(err.starts_with("error: 1.sqlite: schema version "), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 
-    let out = shatter()
+    let out = bin()
         .args(["slurm", "tiny.toml", "--tasks", "2", "--submit"])
         .env("PATH", dir)
         .current_dir(dir)

@@ -1,4 +1,6 @@
-//! Helpers: run the binary in a temp dir, write specs, read the database.
+//! Helpers: run the binary in a temp dir, write specs, read the database. Shared
+//! with `tests/slurm.rs`, which uses only some of them.
+#![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
