@@ -3,6 +3,13 @@
 //! the first contact with the plate on. Run with `cargo bench --bench step`; pass
 //! `-- --steps N` to change the number of timed steps per radius (default 3000) and
 //! `-- --radius R` to time one radius only.
+//!
+//! A shared host's speed drifts (by up to 2x within minutes here), so a figure of one
+//! build alone says little about a change. To compare two builds, run their bench
+//! binaries (`target/release/deps/step-*`) at the same time, one per core
+//! (`taskset -c 0` and `taskset -c 1`), swapping the cores each round: both see the
+//! same drift, and the ratio of their figures repeats to about 1 % (two copies of one
+//! binary: 0.997 to 1.011 over 4 rounds).
 
 use std::time::Instant;
 
