@@ -480,7 +480,9 @@ where
     // Beside the chart: the legend's strip at the right of the root.
     let (chart_area, strip) = match legend {
         Some((w, _)) if beside => {
-            let (left, right) = root.split_horizontally(plot.size.0 as i32 - w - 12);
+            // The chart keeps at least half the width, however long the labels.
+            let split = (plot.size.0 as i32 - w - 12).max(plot.size.0 as i32 / 2);
+            let (left, right) = root.split_horizontally(split);
             (left, Some(right))
         }
         _ => (root.clone(), None),
@@ -938,6 +940,17 @@ mod tests {
         );
         assert!(legend.2 <= 720.0, "{legend:?}");
         assert!(texts_include(&svg, "a long legend entry"));
+        // A legend wider than the plot still gives a drawing.
+        let mut wide = grid_plot(&corners);
+        wide.series[0].label = "x".repeat(200);
+        let svg = render_svg(&wide).unwrap();
+        assert_balanced(&svg);
+        let (_, circles) = legend_and_circles(&svg);
+        let right = circles.iter().map(|c| c.0).fold(f64::MIN, f64::max);
+        assert!(
+            right > 300.0,
+            "the chart keeps half the width: points up to x = {right}"
+        );
     }
 
     fn texts_include(svg: &str, want: &str) -> bool {
