@@ -247,6 +247,42 @@ fn usable(v: f64, scale: AxisScale) -> bool {
     v.is_finite() && (scale == AxisScale::Linear || v > 0.0)
 }
 
+impl Plot {
+    /// Whether `p` can be drawn on this plot's axes.
+    fn drawable(&self, p: &PlotPoint) -> bool {
+        usable(p.x, self.x_scale) && usable(p.y, self.y_scale)
+    }
+
+    /// The points of `s` that can be drawn on this plot's axes.
+    fn drawable_points<'a>(&self, s: &'a Series) -> Vec<&'a PlotPoint> {
+        s.points.iter().filter(|p| self.drawable(p)).collect()
+    }
+
+    /// The ends (low, high) of the error bar of `p`, if it has one; a low end that
+    /// cannot be drawn (below zero on a log axis) is cut at `y_floor`.
+    fn bar_ends(&self, p: &PlotPoint, y_floor: f64) -> Option<(f64, f64)> {
+        let e = p.y_err?.abs();
+        let lo = if usable(p.y - e, self.y_scale) {
+            p.y - e
+        } else {
+            y_floor
+        };
+        Some((lo, p.y + e))
+    }
+}
+
+impl SeriesStyle {
+    /// Whether a line joins the points.
+    fn has_line(self) -> bool {
+        matches!(self, SeriesStyle::Line | SeriesStyle::LineAndMarkers)
+    }
+
+    /// Whether markers are drawn at the points.
+    fn has_markers(self) -> bool {
+        matches!(self, SeriesStyle::Markers | SeriesStyle::LineAndMarkers)
+    }
+}
+
 /// Data range of `values` on `scale`, padded by 5 % (of the decades, on a log axis).
 /// Values that differ by rounding alone (1e-9 relative: e.g. v0 sin theta at one
 /// v_n) count as one value, which gets a range around it.
@@ -308,12 +344,11 @@ fn log_axis(range: (f64, f64)) -> WithKeyPoints<LogCoord<f64>> {
 
 /// Renders `plot` as an SVG document.
 pub fn render_svg(plot: &Plot) -> Result<String, PlotError> {
-    let drawable = |p: &PlotPoint| usable(p.x, plot.x_scale) && usable(p.y, plot.y_scale);
     let points = || {
         plot.series
             .iter()
             .flat_map(|s| s.points.iter())
-            .filter(|p| drawable(p))
+            .filter(|p| plot.drawable(p))
     };
     if points().next().is_none() {
         return Err(PlotError::NoData(plot.title.clone()));
@@ -515,23 +550,14 @@ where
             (px - base.0, py - base.1)
         };
         for s in &plot.series {
-            let pts: Vec<&PlotPoint> = s
-                .points
-                .iter()
-                .filter(|p| usable(p.x, plot.x_scale) && usable(p.y, plot.y_scale))
-                .collect();
+            let pts = plot.drawable_points(s);
             for p in &pts {
                 drawn.point(pixel(p.x, p.y));
-                if let Some(e) = p.y_err {
-                    let lo = if usable(p.y - e.abs(), plot.y_scale) {
-                        p.y - e.abs()
-                    } else {
-                        y_floor
-                    };
-                    drawn.segment(pixel(p.x, lo), pixel(p.x, p.y + e.abs()));
+                if let Some((lo, hi)) = plot.bar_ends(p, y_floor) {
+                    drawn.segment(pixel(p.x, lo), pixel(p.x, hi));
                 }
             }
-            if matches!(s.style, SeriesStyle::Line | SeriesStyle::LineAndMarkers) {
+            if s.style.has_line() {
                 for w in pts.windows(2) {
                     drawn.segment(pixel(w[0].x, w[0].y), pixel(w[1].x, w[1].y));
                 }
@@ -627,20 +653,12 @@ where
         .map_err(|e| err(&e))?;
     for (i, s) in plot.series.iter().enumerate() {
         let color = PALETTE[s.colour.unwrap_or(i) % PALETTE.len()];
-        let pts: Vec<&PlotPoint> = s
-            .points
-            .iter()
-            .filter(|p| usable(p.x, plot.x_scale) && usable(p.y, plot.y_scale))
-            .collect();
+        let pts = plot.drawable_points(s);
         // Error bars: a vertical segment and 3-pixel caps.
-        for p in pts.iter().filter(|p| p.y_err.is_some()) {
-            let e = p.y_err.unwrap_or(0.0).abs();
-            let lo = if usable(p.y - e, plot.y_scale) {
-                p.y - e
-            } else {
-                y_floor
-            };
-            let hi = p.y + e;
+        for (p, (lo, hi)) in pts
+            .iter()
+            .filter_map(|p| Some((p, plot.bar_ends(p, y_floor)?)))
+        {
             let style = ShapeStyle::from(&color).stroke_width(1);
             chart
                 .draw_series([PathElement::new(vec![(p.x, lo), (p.x, hi)], style)])
@@ -651,8 +669,7 @@ where
                 }))
                 .map_err(|e| err(&e))?;
         }
-        let line = matches!(s.style, SeriesStyle::Line | SeriesStyle::LineAndMarkers);
-        let markers = matches!(s.style, SeriesStyle::Markers | SeriesStyle::LineAndMarkers);
+        let (line, markers) = (s.style.has_line(), s.style.has_markers());
         let shape = i / PALETTE.len() % 3;
         let xy = || pts.iter().map(|p| (p.x, p.y));
         if line {
@@ -873,24 +890,36 @@ mod tests {
     /// A box (x0, y0, x1, y1), pixels.
     type Corners = (f64, f64, f64, f64);
 
+    /// The numeric attribute `name` of the SVG tag text `tag` (what follows a `<`).
+    fn attr(tag: &str, name: &str) -> Option<f64> {
+        let k = tag.find(&format!(" {name}=\""))? + name.len() + 3;
+        tag[k..k + tag[k..].find('"')?].parse().ok()
+    }
+
+    /// The position (x, y) of the `<text>` element that holds `label`.
+    fn text_at(svg: &str, label: &str) -> (f64, f64) {
+        let t = svg
+            .split("<text")
+            .find(|t| t.contains(&format!(">{label}</text>")) || t.contains(&format!(">\n{label}")))
+            .unwrap_or_else(|| panic!("no {label}"));
+        (attr(t, "x").unwrap(), attr(t, "y").unwrap())
+    }
+
     /// The legend's box and the centres of the circle markers, pixels.
     fn legend_and_circles(svg: &str) -> (Corners, Vec<(f64, f64)>) {
-        let attr = |tag: &str, name: &str| -> f64 {
-            let k = tag.find(&format!(" {name}=\"")).expect(name) + name.len() + 3;
-            tag[k..k + tag[k..].find('"').unwrap()].parse().unwrap()
-        };
+        let num = |tag: &str, name: &str| attr(tag, name).expect(name);
         let rect = svg
             .split('<')
             .find(|t| t.starts_with("rect") && t.contains("opacity=\"0.85\""))
             .expect("a legend");
-        let (x, y) = (attr(rect, "x"), attr(rect, "y"));
-        let legend = (x, y, x + attr(rect, "width"), y + attr(rect, "height"));
+        let (x, y) = (num(rect, "x"), num(rect, "y"));
+        let legend = (x, y, x + num(rect, "width"), y + num(rect, "height"));
         // The data's circles: those drawn before the legend (which has its own).
         let before = &svg[..svg.find("opacity=\"0.85\"").unwrap()];
         let circles = before
             .split('<')
             .filter(|t| t.starts_with("circle"))
-            .map(|t| (attr(t, "cx"), attr(t, "cy")))
+            .map(|t| (num(t, "cx"), num(t, "cy")))
             .collect();
         (legend, circles)
     }
@@ -971,20 +1000,7 @@ mod tests {
         plot.x_range = Some((0.0, 1.0));
         plot.y_range = Some((0.0, 1.0));
         let svg = render_svg(&plot).unwrap();
-        let pos = |label: &str| -> (f64, f64) {
-            let t = svg
-                .split("<text")
-                .find(|t| {
-                    t.contains(&format!(">{label}</text>")) || t.contains(&format!(">\n{label}"))
-                })
-                .unwrap_or_else(|| panic!("no {label}"));
-            let num = |name: &str| -> f64 {
-                let k = t.find(&format!(" {name}=\"")).unwrap() + name.len() + 3;
-                t[k..k + t[k..].find('"').unwrap()].parse().unwrap()
-            };
-            (num("x"), num("y"))
-        };
-        let (a, b) = (pos("first label"), pos("second label"));
+        let (a, b) = (text_at(&svg, "first label"), text_at(&svg, "second label"));
         // One stack: same x, 15 pixels apart.
         assert_eq!(a.0, b.0);
         assert_eq!(b.1 - a.1, 15.0);
@@ -995,13 +1011,7 @@ mod tests {
         assert!(a.0 < line_x - 4.0 || a.1 > 80.0, "labels at {a:?}, {b:?}");
         // Without the point they stay at the top right of the line.
         plot.series[0].points.remove(0);
-        let svg = render_svg(&plot).unwrap();
-        let t = svg
-            .split("<text")
-            .find(|t| t.contains("first label"))
-            .unwrap();
-        let k = t.find(" x=\"").unwrap() + 4;
-        let x: f64 = t[k..k + t[k..].find('"').unwrap()].parse().unwrap();
+        let (x, _) = text_at(&render_svg(&plot).unwrap(), "first label");
         assert!(x > line_x, "label at x = {x}");
     }
 
@@ -1023,8 +1033,7 @@ mod tests {
             .split("<text")
             .skip(1)
             .filter_map(|t| {
-                let k = t.find(" y=\"")? + 4;
-                let y: f64 = t[k..k + t[k..].find('"')?].parse().ok()?;
+                let y = attr(t, "y")?;
                 let body = t[t.find('>')? + 1..t.find("</text>")?].trim().to_string();
                 body.parse::<f64>().is_ok().then_some((y, body))
             })
