@@ -95,18 +95,30 @@ pub(crate) fn number_list(ctx: &Ctx, key: &str, v: &Value) -> Result<Vec<f64>, S
     Ok(out)
 }
 
-/// Refuses a value listed twice.
+/// Refuses a value listed twice, naming the value whose second listing comes first.
+/// O(n log n): the values are sorted with their positions.
 pub(crate) fn no_duplicates<T: PartialOrd + Copy + std::fmt::Display>(
     ctx: &Ctx,
     key: &str,
     xs: &[T],
 ) -> Result<(), SpecError> {
-    for (i, a) in xs.iter().enumerate() {
-        if xs[..i].iter().any(|b| b == a) {
-            return Err(ctx.err(key, format!("{a} is listed twice")));
-        }
+    let mut order: Vec<usize> = (0..xs.len()).collect();
+    // Values are finite numbers or integers: `partial_cmp` is total on them.
+    order.sort_by(|&a, &b| {
+        xs[a]
+            .partial_cmp(&xs[b])
+            .unwrap_or(std::cmp::Ordering::Equal)
+            .then(a.cmp(&b))
+    });
+    let second = order
+        .windows(2)
+        .filter(|w| xs[w[0]] == xs[w[1]])
+        .map(|w| w[1])
+        .min();
+    match second {
+        Some(i) => Err(ctx.err(key, format!("{} is listed twice", xs[i]))),
+        None => Ok(()),
     }
-    Ok(())
 }
 
 /// Rounds to 10 significant digits, so that `from + i * step` gives 0.3, not
@@ -117,7 +129,19 @@ pub(crate) fn tidy(x: f64) -> f64 {
 
 /// A velocity axis: a list, `{from, to, step}` or `{log = [a, b, n]}`; all values > 0.
 pub(crate) fn velocity_axis(ctx: &Ctx, key: &str, v: &Value) -> Result<Vec<f64>, SpecError> {
-    let values = match v {
+    let values = number_axis(ctx, key, v)?;
+    for &x in &values {
+        if x <= 0.0 {
+            return Err(ctx.err(key, format!("must be positive, got {x}")));
+        }
+    }
+    Ok(values)
+}
+
+/// A numeric axis: a list, `{from, to, step}` or `{log = [a, b, n]}` (whose first
+/// value must be positive); distinct finite values.
+pub(crate) fn number_axis(ctx: &Ctx, key: &str, v: &Value) -> Result<Vec<f64>, SpecError> {
+    Ok(match v {
         Value::Array(_) => number_list(ctx, key, v)?,
         Value::Object(m) if m.contains_key("log") => {
             check_keys(ctx, key, m, &["log"]).map_err(|_| {
@@ -194,11 +218,5 @@ pub(crate) fn velocity_axis(ctx: &Ctx, key: &str, v: &Value) -> Result<Vec<f64>,
                 ),
             ))
         }
-    };
-    for &x in &values {
-        if x <= 0.0 {
-            return Err(ctx.err(key, format!("must be positive, got {x}")));
-        }
-    }
-    Ok(values)
+    })
 }

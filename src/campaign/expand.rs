@@ -55,44 +55,53 @@ impl Campaign {
         };
         let mut jobs = Vec::with_capacity(spec.job_count());
         let mut seen = std::collections::HashSet::new();
+        let points = spec.sweep.model_point_count().unwrap_or(0);
+        let swept: Vec<&str> = spec.sweep.model.iter().map(|a| a.key.as_str()).collect();
         for &radius in &spec.sweep.radius {
             for &theta in &spec.sweep.theta {
-                for &v in velocities {
-                    let v0 = if is_vn {
-                        tidy(v / theta.to_radians().sin())
-                    } else {
-                        v
-                    };
-                    for &seed in &spec.sweep.seeds {
-                        let mut p = base.clone();
-                        p.radius = radius;
-                        p.theta = theta;
-                        p.v0 = v0;
-                        p.seed = seed;
-                        p.validate().map_err(|e| {
-                            let (key, reason) = match e {
-                                SimError::InvalidParam { key, reason } => (key, reason),
-                                other => ("model".to_string(), other.to_string()),
-                            };
-                            let section = if key == "v0" && is_vn {
-                                "sweep.vn".to_string()
-                            } else if IMPACT_KEYS.contains(&key.as_str()) {
-                                format!("sweep.{key}")
-                            } else if key == "series_every" {
-                                "output.series_every".to_string()
-                            } else {
-                                format!("model.{key}")
-                            };
-                            let at = format!(
-                                "radius = {radius}, theta = {theta}, v0 = {v0}, seed = {seed}"
-                            );
-                            err(section, format!("{reason} (job {at})"))
-                        })?;
-                        let key = job_key(&p);
-                        // Distinct sweep values give distinct keys, except when two
-                        // v_n at different angles meet on one v0: keep each key once.
-                        if seen.insert(key.clone()) {
-                            jobs.push(Job { key, params: p });
+                for point in 0..points {
+                    let mut at_point = base.clone();
+                    // Checked value by value in the spec; applying cannot fail.
+                    let _ = at_point.apply(&spec.sweep.model_point(point));
+                    for &v in velocities {
+                        let v0 = if is_vn {
+                            tidy(v / theta.to_radians().sin())
+                        } else {
+                            v
+                        };
+                        for &seed in &spec.sweep.seeds {
+                            let mut p = at_point.clone();
+                            p.radius = radius;
+                            p.theta = theta;
+                            p.v0 = v0;
+                            p.seed = seed;
+                            p.validate().map_err(|e| {
+                                let (key, reason) = match e {
+                                    SimError::InvalidParam { key, reason } => (key, reason),
+                                    other => ("model".to_string(), other.to_string()),
+                                };
+                                let section = if key == "v0" && is_vn {
+                                    "sweep.vn".to_string()
+                                } else if IMPACT_KEYS.contains(&key.as_str())
+                                    || swept.contains(&key.as_str())
+                                {
+                                    format!("sweep.{key}")
+                                } else if key == "series_every" {
+                                    "output.series_every".to_string()
+                                } else {
+                                    format!("model.{key}")
+                                };
+                                let at = format!(
+                                    "radius = {radius}, theta = {theta}, v0 = {v0}, seed = {seed}"
+                                );
+                                err(section, format!("{reason} (job {at})"))
+                            })?;
+                            let key = job_key(&p);
+                            // Distinct sweep values give distinct keys, except when two
+                            // v_n at different angles meet on one v0: keep each key once.
+                            if seen.insert(key.clone()) {
+                                jobs.push(Job { key, params: p });
+                            }
                         }
                     }
                 }
@@ -107,6 +116,14 @@ impl Campaign {
         }
         if spec.series_every.is_some() {
             model.insert("series_every".into(), Value::from(base.series_every));
+        }
+        // The names of the swept model keys are part of the identity; their values
+        // are not, so that a sweep can be extended.
+        if !swept.is_empty() {
+            model.insert(
+                "swept".into(),
+                Value::Array(swept.iter().map(|k| Value::from(*k)).collect()),
+            );
         }
         Ok(Campaign {
             file,
@@ -167,6 +184,55 @@ series_every = 20
         assert_eq!(new.len(), 6);
         assert!(new.iter().all(|j| j.params.seed == 3));
         assert_eq!(a.model_json, b.model_json);
+    }
+
+    #[test]
+    fn a_model_sweep_makes_every_combination_and_extends_cleanly() {
+        let swept = SPEC.replace(
+            "seeds = 2",
+            "seeds = 2\nweibull_k = [0, 5]\nfriction = [0.1, 0.3]",
+        );
+        let c = campaign(&swept).unwrap();
+        assert_eq!(c.jobs.len(), 12 * 4);
+        let keys: std::collections::HashSet<_> = c.jobs.iter().map(|j| &j.key).collect();
+        assert_eq!(keys.len(), 48);
+        // Order: radius, theta, model point (last key fastest), velocity, seed.
+        let points: Vec<(f64, f64)> = c.jobs[..24]
+            .iter()
+            .step_by(6)
+            .map(|j| (j.params.friction, j.params.weibull_k))
+            .collect();
+        assert_eq!(points, [(0.1, 0.0), (0.1, 5.0), (0.3, 0.0), (0.3, 5.0)]);
+        assert!(c.jobs.iter().all(|j| j.params.eps_th == 0.007));
+        assert_eq!(
+            c.model_json,
+            r#"{"eps_th":0.007,"polygon_size":1.0,"series_every":20,"swept":["friction","weibull_k"]}"#
+        );
+        // A job at weibull_k = 0 is the same experiment as the unswept spec's.
+        let plain = campaign(&SPEC.replace("seeds = 2", "seeds = 2\n[model.x]")).ok();
+        assert!(plain.is_none(), "nested tables are not model keys");
+        // More values of a swept key: the old jobs keep their keys, identity stays.
+        let more = campaign(&swept.replace("[0, 5]", "[0, 5, 10]")).unwrap();
+        let old: std::collections::HashSet<_> = c.jobs.iter().map(|j| j.key.clone()).collect();
+        let new: Vec<_> = more.jobs.iter().filter(|j| !old.contains(&j.key)).collect();
+        assert_eq!(new.len(), 24);
+        assert!(new.iter().all(|j| j.params.weibull_k == 10.0));
+        assert_eq!(more.model_json, c.model_json);
+        // Sweeping another key is another campaign identity.
+        let other = campaign(&SPEC.replace("seeds = 2", "seeds = 2\nweibull_k = [0, 5]")).unwrap();
+        assert_ne!(other.model_json, c.model_json);
+    }
+
+    #[test]
+    fn a_job_invalid_at_one_model_point_names_the_swept_key() {
+        let spec = SPEC
+            .replace("polygon_size = 1\n", "")
+            .replace("seeds = 2", "seeds = 2\npolygon_size = [1, 3]");
+        let e = campaign(&spec).unwrap_err();
+        assert!(
+            e.starts_with("c.toml: sweep.radius: must be at least twice polygon_size"),
+            "{e}"
+        );
     }
 
     #[test]

@@ -14,4 +14,4 @@ pub use expand::{load, Campaign, Job};
 pub use key::job_key;
 pub use order::{dispatch_order, first_seeds};
 pub use partition::{Shard, ShardParseError};
-pub use spec::{Spec, SpecError, Sweep, Velocity};
+pub use spec::{ModelAxis, Spec, SpecError, Sweep, Velocity};

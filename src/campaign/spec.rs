@@ -5,7 +5,9 @@
 //! The grammar (DESIGN.md, "Campaign spec"): `name`, `description`, `[model]` (model
 //! parameter overrides), `[sweep]` with `radius` (list), `v0` or `vn` (list,
 //! `{from, to, step}` or `{log = [a, b, n]}`), `theta` (list, degrees in (0, 90]),
-//! `seeds` (a count n for seeds 1..=n, or a list), and `[output]` (`series_every`).
+//! `seeds` (a count n for seeds 1..=n, or a list), any model parameter as a further
+//! axis (a list of its values, or for a number a range or log range), and `[output]`
+//! (`series_every`). A model key is either fixed in `[model]` or swept in `[sweep]`.
 
 use std::path::Path;
 
@@ -14,7 +16,7 @@ use serde_json::{Map, Value};
 use thiserror::Error;
 
 use super::check::{
-    check_keys, kind, no_duplicates, number_list, positive_int, velocity_axis, Ctx,
+    check_keys, kind, no_duplicates, number_axis, number_list, positive_int, velocity_axis, Ctx,
 };
 use crate::sim::{Params, SimError, IMPACT_KEYS};
 
@@ -64,6 +66,15 @@ pub enum Velocity {
     Vn(Vec<f64>),
 }
 
+/// One swept model parameter and its values.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ModelAxis {
+    /// The parameter key (a [`Params`] field).
+    pub key: String,
+    /// Its values, in the spec's order, typed as the parameter is.
+    pub values: Vec<Value>,
+}
+
 /// The parameter space of a campaign, every axis expanded into its values.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Sweep {
@@ -75,6 +86,52 @@ pub struct Sweep {
     pub theta: Vec<f64>,
     /// Lattice seeds.
     pub seeds: Vec<u64>,
+    /// Swept model parameters, in key order; every combination is a model point.
+    pub model: Vec<ModelAxis>,
+}
+
+impl Sweep {
+    /// Number of velocities.
+    pub fn velocity_count(&self) -> usize {
+        match &self.velocity {
+            Velocity::V0(v) | Velocity::Vn(v) => v.len(),
+        }
+    }
+
+    /// Number of model points (combinations of the swept model values; 1 if none).
+    pub fn model_point_count(&self) -> Option<usize> {
+        self.model
+            .iter()
+            .try_fold(1usize, |n, a| n.checked_mul(a.values.len()))
+    }
+
+    /// Number of jobs, or `None` if it overflows `usize`.
+    pub fn job_count(&self) -> Option<usize> {
+        [
+            self.radius.len(),
+            self.velocity_count(),
+            self.theta.len(),
+            self.seeds.len(),
+        ]
+        .into_iter()
+        .try_fold(self.model_point_count()?, |n, k| n.checked_mul(k))
+    }
+
+    /// The model point of index `i` (0 <= i < model_point_count): one value per swept
+    /// key, the last key varying fastest.
+    pub fn model_point(&self, mut i: usize) -> Map<String, Value> {
+        let mut values = vec![Value::Null; self.model.len()];
+        for (slot, axis) in values.iter_mut().zip(&self.model).rev() {
+            let n = axis.values.len();
+            *slot = axis.values[i % n].clone();
+            i /= n;
+        }
+        self.model
+            .iter()
+            .zip(values)
+            .map(|(a, v)| (a.key.clone(), v))
+            .collect()
+    }
 }
 
 /// A checked campaign spec.
@@ -157,7 +214,7 @@ impl Spec {
         };
         let sweep = match top.get("sweep") {
             None => return Err(ctx.err("sweep", "missing (the [sweep] table says what to run)")),
-            Some(Value::Object(m)) => check_sweep(ctx, m)?,
+            Some(Value::Object(m)) => check_sweep(ctx, m, &model)?,
             Some(v) => return Err(ctx.err("sweep", format!("expected a table, got {}", kind(v)))),
         };
         let series_every = match top.get("output") {
@@ -194,12 +251,9 @@ impl Spec {
         p
     }
 
-    /// Number of jobs the sweep makes.
+    /// Number of jobs the sweep makes (at most [`MAX_JOBS`], checked when parsed).
     pub fn job_count(&self) -> usize {
-        let nv = match &self.sweep.velocity {
-            Velocity::V0(v) | Velocity::Vn(v) => v.len(),
-        };
-        self.sweep.radius.len() * nv * self.sweep.theta.len() * self.sweep.seeds.len()
+        self.sweep.job_count().unwrap_or(usize::MAX)
     }
 }
 
@@ -294,8 +348,110 @@ fn check_model(ctx: &Ctx, m: &Map<String, Value>) -> Result<Map<String, Value>, 
     Ok(m.clone())
 }
 
-fn check_sweep(ctx: &Ctx, m: &Map<String, Value>) -> Result<Sweep, SpecError> {
-    check_keys(ctx, "sweep", m, &["radius", "v0", "vn", "theta", "seeds"])?;
+/// The impact axes of `[sweep]`; every other key there must be a model parameter.
+const IMPACT_AXES: [&str; 5] = ["radius", "v0", "vn", "theta", "seeds"];
+
+/// A swept model parameter: a list of values of its type, or for a number a range.
+fn check_model_axis(
+    ctx: &Ctx,
+    k: &str,
+    v: &Value,
+    model: &Map<String, Value>,
+) -> Result<ModelAxis, SpecError> {
+    let key = format!("sweep.{k}");
+    let defaults = Params::default().to_json();
+    let Some(default) = defaults.get(k) else {
+        return Err(ctx.err(
+            key,
+            format!(
+                "unknown key: neither an impact axis ({}) nor a model parameter (see `shatter simulate --help` for the keys)",
+                IMPACT_AXES.join(", ")
+            ),
+        ));
+    };
+    if k == "series_every" {
+        return Err(ctx.err(key, "set it in [output], not [sweep]"));
+    }
+    if IMPACT_KEYS.contains(&k) {
+        return Err(ctx.err(key, "the seeds axis is `seeds` (a count or a list)"));
+    }
+    if model.contains_key(k) {
+        return Err(ctx.err(
+            key,
+            format!("`{k}` is both fixed in [model] and swept in [sweep]: keep one"),
+        ));
+    }
+    let values: Vec<Value> = match (default, v) {
+        (Value::Number(d), _) => {
+            let xs = number_axis(ctx, &key, v)?;
+            if d.is_f64() {
+                xs.into_iter().map(Value::from).collect()
+            } else {
+                let mut ints = Vec::with_capacity(xs.len());
+                for x in xs {
+                    if x < 0.0 || x.fract() != 0.0 || x > u32::MAX as f64 {
+                        return Err(
+                            ctx.err(&key, format!("expected non-negative integers, got {x}"))
+                        );
+                    }
+                    ints.push(Value::from(x as u64));
+                }
+                ints
+            }
+        }
+        (_, Value::Array(a)) => {
+            if a.is_empty() {
+                return Err(ctx.err(key, "empty list"));
+            }
+            for (i, x) in a.iter().enumerate() {
+                if a[..i].contains(x) {
+                    return Err(ctx.err(&key, format!("{x} is listed twice")));
+                }
+            }
+            a.clone()
+        }
+        (_, other) => return Err(ctx.err(
+            key,
+            format!(
+                "expected a list of values to sweep, got {} (a single value belongs in [model])",
+                kind(other)
+            ),
+        )),
+    };
+    // Each value must be one `[model]` could take.
+    let mut p = Params::default();
+    for (i, x) in values.iter().enumerate() {
+        let mut one = Map::new();
+        one.insert(k.to_string(), x.clone());
+        let at = format!("{key}[{i}]");
+        p.apply(&one).map_err(|e| match e {
+            SimError::InvalidParam { reason, .. } => ctx.err(&at, reason),
+            other => ctx.err(&at, other.to_string()),
+        })?;
+        // Its range on its own (combinations are checked job by job on expansion).
+        if let Err(SimError::InvalidParam { key: bad, reason }) = p.validate() {
+            if bad == k {
+                return Err(ctx.err(&at, reason));
+            }
+        }
+    }
+    Ok(ModelAxis {
+        key: k.to_string(),
+        values,
+    })
+}
+
+fn check_sweep(
+    ctx: &Ctx,
+    m: &Map<String, Value>,
+    fixed: &Map<String, Value>,
+) -> Result<Sweep, SpecError> {
+    let mut model = Vec::new();
+    for (k, v) in m {
+        if !IMPACT_AXES.contains(&k.as_str()) {
+            model.push(check_model_axis(ctx, k, v, fixed)?);
+        }
+    }
     let get = |k: &str| {
         m.get(k)
             .ok_or_else(|| ctx.err(format!("sweep.{k}"), "missing"))
@@ -364,18 +520,23 @@ fn check_sweep(ctx: &Ctx, m: &Map<String, Value>) -> Result<Sweep, SpecError> {
         velocity,
         theta,
         seeds,
+        model,
     };
-    let nv = match &sweep.velocity {
-        Velocity::V0(v) | Velocity::Vn(v) => v.len(),
-    };
-    let total = sweep.radius.len() * nv * sweep.theta.len() * sweep.seeds.len();
-    if total > MAX_JOBS {
-        return Err(ctx.err(
+    // Counted with checked arithmetic, before anything is allocated for the jobs.
+    match sweep.job_count() {
+        Some(total) if total <= MAX_JOBS => Ok(sweep),
+        Some(total) => Err(ctx.err(
             "sweep",
             format!("makes {total} jobs, more than the limit of {MAX_JOBS}"),
-        ));
+        )),
+        None => Err(ctx.err(
+            "sweep",
+            format!(
+                "makes more than {} jobs, more than the limit of {MAX_JOBS}",
+                usize::MAX
+            ),
+        )),
     }
-    Ok(sweep)
 }
 
 #[cfg(test)]
@@ -474,6 +635,152 @@ seeds = 2
             assert!(e.contains(want), "{e:?} lacks {want:?}");
             assert!(!e.contains('\n'), "one line: {e:?}");
         }
+    }
+
+    #[test]
+    fn model_keys_are_sweep_axes_of_their_type() {
+        let s = parse(&OK.replace(
+            "seeds = 2",
+            "seeds = 2\nweibull_k = [0, 10, 5]\neps_th = { from = 0.01, to = 0.03, step = 0.01 }\ntension_only = [true, false]\ncircle_segments = [64, 128]\nintegrator = [\"gear\", \"verlet\"]",
+        ))
+        .unwrap();
+        let keys: Vec<&str> = s.sweep.model.iter().map(|a| a.key.as_str()).collect();
+        assert_eq!(
+            keys,
+            [
+                "circle_segments",
+                "eps_th",
+                "integrator",
+                "tension_only",
+                "weibull_k"
+            ]
+        );
+        assert_eq!(
+            s.sweep.model[0].values,
+            vec![Value::from(64u64), Value::from(128u64)]
+        );
+        assert_eq!(
+            s.sweep.model[1].values,
+            vec![Value::from(0.01), Value::from(0.02), Value::from(0.03)]
+        );
+        assert_eq!(s.sweep.model_point_count(), Some(2 * 3 * 2 * 2 * 3));
+        assert_eq!(s.job_count(), 12 * 72);
+        // The last key varies fastest.
+        let p0 = s.sweep.model_point(0);
+        let p1 = s.sweep.model_point(1);
+        assert_eq!(p0["weibull_k"], Value::from(0.0));
+        assert_eq!(p1["weibull_k"], Value::from(10.0));
+        assert_eq!(p1["circle_segments"], Value::from(64u64));
+        let last = s.sweep.model_point(71);
+        assert_eq!(last["circle_segments"], Value::from(128u64));
+        assert_eq!(last["integrator"], Value::from("verlet"));
+    }
+
+    #[test]
+    fn model_sweep_errors_name_the_key() {
+        let cases: &[(&str, &str, &str)] = &[
+            (
+                "seeds = 2",
+                "seeds = 2\neps_th = [0.01]\n[model]\neps_th = 0.02",
+                "t.toml: sweep.eps_th: `eps_th` is both fixed in [model] and swept in [sweep]",
+            ),
+            (
+                "seeds = 2",
+                "seeds = 2\nnope = [1]",
+                "t.toml: sweep.nope: unknown key",
+            ),
+            (
+                "seeds = 2",
+                "seeds = 2\nweibull_k = 3",
+                "t.toml: sweep.weibull_k: expected a list",
+            ),
+            (
+                "seeds = 2",
+                "seeds = 2\nweibull_k = [3, -1]",
+                "t.toml: sweep.weibull_k[1]: must be zero or positive",
+            ),
+            (
+                "seeds = 2",
+                "seeds = 2\ntension_only = [true, 3]",
+                "t.toml: sweep.tension_only[1]:",
+            ),
+            (
+                "seeds = 2",
+                "seeds = 2\nintegrator = [\"gear\", \"gear\"]",
+                "t.toml: sweep.integrator: \"gear\" is listed twice",
+            ),
+            (
+                "seeds = 2",
+                "seeds = 2\nseed = [1, 2]",
+                "t.toml: sweep.seed: the seeds axis is `seeds`",
+            ),
+            (
+                "seeds = 2",
+                "seeds = 2\nseries_every = [10]",
+                "t.toml: sweep.series_every: set it in [output]",
+            ),
+            (
+                "seeds = 2",
+                "seeds = 2\ncircle_segments = [64.5]",
+                "t.toml: sweep.circle_segments: expected non-negative integers",
+            ),
+        ];
+        for &(from, to, want) in cases {
+            let e = parse(&OK.replace(from, to)).unwrap_err();
+            assert!(e.contains(want), "{e:?} lacks {want:?}");
+            assert!(!e.contains('\n'), "one line: {e:?}");
+        }
+    }
+
+    #[test]
+    fn a_job_count_that_overflows_is_refused_before_expansion() {
+        // Four axes of 65 536 values: 2^64 jobs, which wraps to 0 in unchecked usize.
+        let list = |off: usize| {
+            (0..65_536)
+                .map(|i| (i + off).to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let angles = (1..=65_536)
+            .map(|i| (90.0 * i as f64 / 65_536.0).to_string())
+            .collect::<Vec<_>>()
+            .join(", ");
+        let text = format!(
+            "name = \"o\"\n[sweep]\nradius = [{}]\nv0 = [{}]\ntheta = [{angles}]\nseeds = [{}]\n",
+            list(4),
+            list(1),
+            list(0),
+        );
+        let e = parse(&text).unwrap_err();
+        assert!(e.contains("t.toml: sweep: makes more than"), "{e}");
+        assert!(e.contains("more than the limit of 1000000"), "{e}");
+    }
+
+    #[test]
+    fn a_long_seed_list_is_checked_for_duplicates_in_n_log_n() {
+        // 10^6 seeds: quadratic checking took minutes; sorting takes well under a second.
+        let n = 1_000_000u64;
+        let mut seeds: Vec<String> = (1..=n).map(|i| i.to_string()).collect();
+        let text = |seeds: &[String]| {
+            format!(
+                "name = \"s\"\n[sweep]\nradius = [4]\nv0 = [100]\ntheta = [90]\nseeds = [{}]\n",
+                seeds.join(",")
+            )
+        };
+        // Parsed on a thread with a watchdog: the quadratic check needed 200 s here.
+        let (tx, rx) = std::sync::mpsc::channel();
+        let t = text(&seeds);
+        std::thread::spawn(move || tx.send(parse(&t).map(|s| s.job_count())));
+        let got = rx.recv_timeout(std::time::Duration::from_secs(60));
+        assert_eq!(
+            got.expect("parsing 10^6 seeds took over 60 s"),
+            Ok(n as usize)
+        );
+        // The duplicate named is the one whose second listing comes first.
+        seeds[500_000] = "17".into();
+        seeds[700_000] = "3".into();
+        let e = parse(&text(&seeds)).unwrap_err();
+        assert!(e.ends_with("sweep.seeds: 17 is listed twice"), "{e}");
     }
 
     #[test]

@@ -58,31 +58,84 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         count(JobState::Failed),
         keys.len() - states.len()
     );
-    let header = ["key", "radius", "theta", "v0", "vn", "seed", "status"];
+    print_axes(&spec.sweep);
+    let swept: Vec<&str> = spec.sweep.model.iter().map(|a| a.key.as_str()).collect();
+    let mut header: Vec<String> = ["key", "radius", "theta", "v0", "vn", "seed"]
+        .map(String::from)
+        .to_vec();
+    header.extend(swept.iter().map(|k| k.to_string()));
+    header.push("status".into());
     let rows: Vec<Vec<Cell>> = campaign
         .jobs
         .iter()
         .take(args.show)
         .map(|j| {
             let p = &j.params;
-            vec![
+            let mut row = vec![
                 Cell::Text(j.key[..12].to_string()),
                 Cell::Real(p.radius),
                 Cell::Real(p.theta),
                 Cell::Real(p.v0),
                 Cell::Real(p.vn()),
                 Cell::Int(p.seed as i64),
-                Cell::Text(states.get(&j.key).map_or("new", |s| s.as_str()).to_string()),
-            ]
+            ];
+            let all = p.to_json();
+            row.extend(swept.iter().map(|k| match all.get(*k) {
+                Some(serde_json::Value::Number(n)) if n.is_f64() => {
+                    Cell::Real(n.as_f64().unwrap_or(f64::NAN))
+                }
+                Some(serde_json::Value::Number(n)) => Cell::Int(n.as_i64().unwrap_or(0)),
+                Some(serde_json::Value::String(s)) => Cell::Text(s.clone()),
+                Some(v) => Cell::Text(v.to_string()),
+                None => Cell::Text(String::new()),
+            }));
+            row.push(Cell::Text(
+                states.get(&j.key).map_or("new", |s| s.as_str()).to_string(),
+            ));
+            row
         })
         .collect();
     if !rows.is_empty() {
         println!();
         let mut out = std::io::stdout().lock();
-        print_table(&mut out, &header.map(String::from), &rows)?;
+        print_table(&mut out, &header, &rows)?;
         if campaign.jobs.len() > rows.len() {
             println!("... and {} more", campaign.jobs.len() - rows.len());
         }
     }
     Ok(())
+}
+
+/// One line per axis of the sweep: its name, its number of values and the values.
+fn print_axes(sweep: &campaign::Sweep) {
+    let list = |xs: Vec<String>| {
+        let n = xs.len();
+        let shown: Vec<String> = xs.into_iter().take(12).collect();
+        let more = if n > shown.len() { ", ..." } else { "" };
+        format!("{n}: {}{more}", shown.join(", "))
+    };
+    let nums = |xs: &[f64]| list(xs.iter().map(|x| x.to_string()).collect());
+    let (vname, v) = match &sweep.velocity {
+        campaign::Velocity::V0(v) => ("v0", v),
+        campaign::Velocity::Vn(v) => ("vn", v),
+    };
+    println!("axes:");
+    println!("  radius  {}", nums(&sweep.radius));
+    println!("  theta   {}", nums(&sweep.theta));
+    println!("  {vname:<7} {}", nums(v));
+    println!(
+        "  seeds   {}",
+        list(sweep.seeds.iter().map(|s| s.to_string()).collect())
+    );
+    for a in &sweep.model {
+        let shown = a
+            .values
+            .iter()
+            .map(|x| match x {
+                serde_json::Value::String(s) => s.clone(),
+                other => other.to_string(),
+            })
+            .collect();
+        println!("  {:<7} {} (model)", a.key, list(shown));
+    }
 }

@@ -16,6 +16,7 @@ mod observe;
 mod params;
 #[cfg(test)]
 mod physics_tests;
+mod strength;
 mod world;
 
 pub use clip::{clip_convex, polygon_area_centroid, ClipOutput};
@@ -24,6 +25,7 @@ pub use error::SimError;
 pub use fragments::label_fragments;
 pub use observe::{Break, Fragment, RunOptions, RunResult, Sample, Snapshot, StopReason};
 pub use params::{Integrator, Params, IMPACT_KEYS, MODEL_VERSION};
+pub use strength::{beam_thresholds, weibull_cdf, Threshold};
 pub use world::{simulate, stable_dt, Energies, World};
 
 /// 2D vector of f64 (cm, cm/s, dyn, ...).

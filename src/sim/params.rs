@@ -58,6 +58,10 @@ pub struct Params {
     /// Breaking threshold of the end rotation, degrees (default: 0.55; see the
     /// calibration in reports/PAPER.md).
     pub theta_th: f64,
+    /// Shape k of the Weibull strength disorder: every beam draws its own thresholds
+    /// from Weibull laws of scales `eps_th` and `theta_th` and shape k (large k = low
+    /// disorder); 0 = every beam has the scales themselves (default: 0).
+    pub weibull_k: f64,
     /// Only stretching (eps > 0) counts towards the strain term of the breaking rule
     /// (default: true, the papers' variant).
     pub tension_only: bool,
@@ -114,6 +118,7 @@ impl Default for Params {
             plate_modulus: 1e11,
             eps_th: 0.022,
             theta_th: 0.55,
+            weibull_k: 0.0,
             tension_only: true,
             breaking: true,
             friction: 0.3,
@@ -253,6 +258,7 @@ impl Params {
             ("contact_damping", self.contact_damping),
             ("plate_damping", self.plate_damping),
             ("beam_damping", self.beam_damping),
+            ("weibull_k", self.weibull_k),
             ("dt", self.dt),
             ("quiet_window", self.quiet_window),
             ("max_time", self.max_time),

@@ -243,3 +243,48 @@ fn on_the_frictionless_plate_only_the_normal_speed_counts() {
     }
     assert!(normal.n_broken > 0);
 }
+
+/// One reference run of the current model, pinned to the bit: R = 8 cm, v0 = 1500
+/// cm/s, seed 2. The figures were printed by the model-3 binary (62b729a) before
+/// strength disorder existed; `weibull_k = 0` must reproduce them exactly. A change
+/// that alters them must bump `MODEL_VERSION` and update them.
+#[test]
+fn without_disorder_the_reference_run_is_reproduced_to_the_bit() {
+    assert_eq!(
+        MODEL_VERSION, 3,
+        "new model version: update the reference figures"
+    );
+    let r = run(8.0, 1500.0, 2, &[("weibull_k", "0")]);
+    assert_eq!((r.n_polygons, r.n_beams), (221, 606));
+    assert_eq!((r.n_broken, r.n_fragments, r.steps), (425, 104, 15036));
+    assert_eq!(r.m_max.to_bits(), 76.05739665569999f64.to_bits());
+    assert_eq!(r.e_broken.to_bits(), 76889835.52010839f64.to_bits());
+    assert_eq!(r.e_kinetic_final.to_bits(), 520777233.36767054f64.to_bits());
+    assert_eq!(r.plate_force_max.to_bits(), 3441843032.975784f64.to_bits());
+}
+
+/// Strength disorder changes what breaks but not the lattice of the seed.
+#[test]
+fn disorder_keeps_the_lattice_and_changes_the_breaking() {
+    let plain = Params {
+        radius: 8.0,
+        seed: 2,
+        ..Params::default()
+    };
+    let weak = Params {
+        weibull_k: 5.0,
+        ..plain.clone()
+    };
+    let (a, b) = (Disc::build(&plain).unwrap(), Disc::build(&weak).unwrap());
+    assert_eq!(a.polygons.len(), b.polygons.len());
+    for (x, y) in a.beams.iter().zip(&b.beams) {
+        assert_eq!((x.i, x.j, x.l0.to_bits()), (y.i, y.j, y.l0.to_bits()));
+    }
+    let r0 = run(8.0, 1500.0, 2, &[]);
+    let r5 = run(8.0, 1500.0, 2, &[("weibull_k", "5")]);
+    assert_eq!(r0.n_beams, r5.n_beams);
+    assert_ne!(
+        (r0.n_broken, r0.m_max.to_bits()),
+        (r5.n_broken, r5.m_max.to_bits())
+    );
+}

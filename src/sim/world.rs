@@ -15,6 +15,7 @@ use super::fragments::{fragment_table, label_fragments};
 use super::integrator::{correct, predict, Dof};
 use super::neighbors::{NeighborList, NO_BEAM, NO_EDGE};
 use super::observe::{Break, RunOptions, RunResult, Sample, Snapshot, StopReason};
+use super::strength::{beam_thresholds, Threshold};
 use super::{Integrator, Params, SimError, Vec2, MODEL_VERSION};
 
 /// Energies of the current state, erg.
@@ -112,6 +113,7 @@ pub struct World {
     load: Vec<Load>,
     // Beams.
     stiffness: Vec<BeamStiffness>,
+    thresholds: Vec<Threshold>,
     broken: Vec<bool>,
     adj_start: Vec<u32>,
     adj: Vec<(u32, u32)>,
@@ -275,6 +277,7 @@ impl World {
                 .iter()
                 .map(|b| BeamStiffness::new(b, params.beam_modulus))
                 .collect(),
+            thresholds: beam_thresholds(disc.beams.len(), params),
             broken: vec![false; disc.beams.len()],
             adj_start,
             adj,
@@ -437,11 +440,14 @@ impl World {
     fn beam_forces(&mut self) {
         let p = &self.params;
         let eb = p.beam_modulus;
-        let theta_th = p.theta_th.to_radians();
-        let (half_eps, half_theta) = (0.5 * p.eps_th, 0.5 * theta_th);
         let gamma = p.beam_damping;
-        let beams = self.disc.beams.iter().zip(&self.stiffness);
-        for (k, ((b, stiff), broken)) in beams.zip(&mut self.broken).enumerate() {
+        let beams = self
+            .disc
+            .beams
+            .iter()
+            .zip(&self.stiffness)
+            .zip(&self.thresholds);
+        for (k, (((b, stiff), th), broken)) in beams.zip(&mut self.broken).enumerate() {
             if *broken {
                 continue;
             }
@@ -449,8 +455,8 @@ impl World {
             let (ri, rj) = (&self.rec[i], &self.rec[j]);
             let load = beam_load(b, stiff, rj.x - ri.x, ri.rot, rj.rot);
             if p.breaking
-                && may_break(&load, half_eps, half_theta)
-                && break_measure(&load, p.eps_th, theta_th, p.tension_only) >= 1.0
+                && may_break(&load, 0.5 * th.eps, 0.5 * th.theta)
+                && break_measure(&load, th.eps, th.theta, p.tension_only) >= 1.0
             {
                 *broken = true;
                 self.e_broken += beam_energy(b, &load, eb);
