@@ -437,3 +437,56 @@ fn unknown_or_missing_campaign_fails_with_one_line() {
     }
     assert!(!dir.join("reports").exists(), "nothing written on failure");
 }
+
+/// A campaign that sweeps a model key: a sub-report per model point holding exactly
+/// that point's runs, and a summary table with a column for the swept key.
+#[test]
+fn a_model_sweep_reports_each_point_and_sets_them_side_by_side() {
+    let dir = tempfile::tempdir().unwrap();
+    let spec = "name = \"ms\"\n[sweep]\nradius = [3.0]\n\
+                v0 = [200.0, 400.0, 700.0, 1000.0, 1500.0]\ntheta = [90.0]\nseeds = 2\n\
+                weibull_k = [0.0, 4.0]\nfriction = [0.3]\n[output]\nseries_every = 100\n";
+    std::fs::write(dir.path().join("ms.toml"), spec).unwrap();
+    let plan = ok(dir.path(), &["plan", "ms.toml"]);
+    assert!(plan.contains("weibull_k 2: 0.0, 4.0 (model)"), "{plan}");
+    assert!(plan.contains("friction 1: 0.3 (model)"), "{plan}");
+    ok(dir.path(), &["run", "ms.toml", "--jobs", "2"]);
+    ok(dir.path(), &["report", "ms", "--out", "rep"]);
+    let rep = dir.path().join("rep");
+    let (header, rows) = parse_csv(&rep.join("model_points.csv"));
+    assert_eq!(header[0], "friction");
+    assert_eq!(header[1], "weibull_k");
+    let col = |name: &str| header.iter().position(|h| h.starts_with(name)).unwrap();
+    let k: Vec<&str> = rows.iter().map(|r| r[1].as_str()).collect();
+    assert_eq!(k, ["0", "4"]);
+    for r in &rows {
+        assert_eq!(r[col("runs")], "10", "{r:?}");
+    }
+    for sub in ["friction=0.3_weibull_k=0.0", "friction=0.3_weibull_k=4.0"] {
+        let fits: Value = serde_json::from_str(
+            &std::fs::read_to_string(rep.join(sub).join("fits.json")).unwrap(),
+        )
+        .unwrap();
+        assert_eq!(fits["runs"], 10, "{sub}");
+        let (h, points) = parse_csv(&rep.join(sub).join("points.csv"));
+        assert_eq!(points.len(), 5, "{sub}: one grid point per v0");
+        let runs = h.iter().position(|c| c == "runs").unwrap();
+        for p in &points {
+            assert_eq!(p[runs], "2", "{sub}: {p:?}");
+        }
+    }
+    // The two points are different experiments: their curves differ.
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(rep.join("fits.json")).unwrap()).unwrap();
+    assert_eq!(
+        summary["swept"],
+        serde_json::json!(["friction", "weibull_k"])
+    );
+    assert_eq!(summary["points"].as_array().unwrap().len(), 2);
+    let md = std::fs::read_to_string(rep.join("report.md")).unwrap();
+    assert!(md.contains("(model sweep)"), "{md}");
+    assert!(rep.join("m_max_vs_v0_R3_theta90.svg").exists());
+    let a = std::fs::read_to_string(rep.join("friction=0.3_weibull_k=0.0/points.csv")).unwrap();
+    let b = std::fs::read_to_string(rep.join("friction=0.3_weibull_k=4.0/points.csv")).unwrap();
+    assert_ne!(a, b);
+}

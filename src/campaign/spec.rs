@@ -2,7 +2,7 @@
 //! before anything runs. Errors are one line naming the file, the key and the reason,
 //! e.g. `demo.toml: sweep.v0.step: must be positive, got -5`.
 //!
-//! The grammar (DESIGN.md, "Campaign spec"): `name`, `description`, `[model]` (model
+//! The grammar (docs/ARCHITECTURE.md, "Campaign spec"): `name`, `description`, `[model]` (model
 //! parameter overrides), `[sweep]` with `radius` (list), `v0` or `vn` (list,
 //! `{from, to, step}` or `{log = [a, b, n]}`), `theta` (list, degrees in (0, 90]),
 //! `seeds` (a count n for seeds 1..=n, or a list), any model parameter as a further
@@ -410,13 +410,15 @@ fn check_model_axis(
             }
             a.clone()
         }
-        (_, other) => return Err(ctx.err(
-            key,
-            format!(
+        (_, other) => {
+            return Err(ctx.err(
+                key,
+                format!(
                 "expected a list of values to sweep, got {} (a single value belongs in [model])",
                 kind(other)
             ),
-        )),
+            ))
+        }
     };
     // Each value must be one `[model]` could take.
     let mut p = Params::default();

@@ -1,5 +1,5 @@
 //! `shatter slurm SPEC --tasks N`: writes a Slurm job array for a campaign, and with
-//! `--submit` submits it (DESIGN.md "Scale-out"). Into DIR (default
+//! `--submit` submits it (docs/ARCHITECTURE.md "Scale-out"). Into DIR (default
 //! `slurm/<campaign>/`) go `array.sbatch`, whose task k runs `shatter run SPEC --shard
 //! k/N --db DIR/shards/k.sqlite`, `merge.sbatch`, which runs `shatter merge
 //! DIR/shards/*.sqlite --into FILE` once the array has ended (`afterany`), and

@@ -5,12 +5,13 @@ use std::path::{Path, PathBuf};
 
 use rusqlite::Connection;
 
-use super::data::{load, load_details};
+use super::data::{load_details, load_scoped, swept_keys, CampaignData};
 use super::distributions::{mass_figures, velocity_figures};
 use super::error::{write_file, ReportError, Result};
 use super::figures::{choose, crack_figures, observable_figures, series_figures, FigureSet};
-use super::fits::{fit_all, to_json, FitOptions, GroupFits};
+use super::fits::{fit_all, to_json, FitOptions, Fits, GroupFits};
 use super::markdown::{render, ReportParts};
+use super::model_points::write_model_report;
 use super::tables::{
     critical_table, log_fit_table, missing_table, plate_timing_table, points_table, scaling_table,
     tau_table, vn_collapse_matched_table, vn_collapse_table,
@@ -37,6 +38,8 @@ pub struct ReportSummary {
 
 /// Writes the report of campaign `name` from `conn` into `dir` (created if needed).
 /// `db` names the database in the report.
+/// A campaign that sweeps model parameters gets a report per model point, each in
+/// a folder of its own, and a summary ([`write_model_report`]).
 pub fn write_report(
     conn: &Connection,
     name: &str,
@@ -44,7 +47,24 @@ pub fn write_report(
     dir: &Path,
     opts: &FitOptions,
 ) -> Result<ReportSummary> {
-    let data = load(conn, name, db)?;
+    let swept = swept_keys(conn, name)?;
+    if !swept.is_empty() {
+        return write_model_report(conn, name, db, dir, opts, &swept);
+    }
+    write_single(conn, name, db, dir, opts, None).map(|(summary, _, _)| summary)
+}
+
+/// Writes the report of the jobs `scope` of campaign `name` (all of them for `None`)
+/// into `dir`; returns what it wrote with the data and fits it was made of.
+pub fn write_single(
+    conn: &Connection,
+    name: &str,
+    db: &str,
+    dir: &Path,
+    opts: &FitOptions,
+    scope: Option<&[String]>,
+) -> Result<(ReportSummary, CampaignData, Fits)> {
+    let data = load_scoped(conn, name, db, scope)?;
     let fits = fit_all(&data, opts);
     let json = to_json(name, &data, &fits);
     std::fs::create_dir_all(dir).map_err(|source| ReportError::Io {
@@ -118,7 +138,7 @@ pub fn write_report(
         db,
     });
     write_file(&dir.join("report.md"), &md)?;
-    Ok(ReportSummary {
+    let summary = ReportSummary {
         dir: dir.to_path_buf(),
         runs: data.runs.len(),
         incomplete_points: missing.rows.len(),
@@ -126,7 +146,8 @@ pub fn write_report(
         missing_figures: set.missing.len(),
         notes: json["notes"].as_array().map_or(0, Vec::len),
         tables: tables.len(),
-    })
+    };
+    Ok((summary, data, fits))
 }
 
 /// Removes the SVG and CSV files of an earlier report of the same campaign in `dir`

@@ -219,8 +219,21 @@ impl CampaignData {
 /// Loads campaign `name`. Errors if the campaign does not exist or has no finished
 /// run; `db` names the database in messages.
 pub fn load(conn: &Connection, name: &str, db: &str) -> Result<CampaignData> {
+    load_scoped(conn, name, db, None)
+}
+
+/// Loads the jobs `keys` of campaign `name` (all of its jobs for `None`): one model
+/// point of a campaign that sweeps model parameters.
+pub fn load_scoped(
+    conn: &Connection,
+    name: &str,
+    db: &str,
+    keys: Option<&[String]>,
+) -> Result<CampaignData> {
+    let list = keys.map(|k| serde_json::Value::from(k.to_vec()).to_string());
+    let scope = list.as_deref();
     let info = load_info(conn, name, db)?;
-    let grid = load_grid(conn, name)?;
+    let grid = load_grid(conn, name, scope)?;
     let total = |f: fn(&GridStatus) -> usize| grid.iter().map(f).sum::<usize>();
     if total(|g| g.done) == 0 {
         return Err(ReportError::NoRuns {
@@ -231,11 +244,11 @@ pub fn load(conn: &Connection, name: &str, db: &str) -> Result<CampaignData> {
             failed: total(|g| g.failed),
         });
     }
-    let runs = load_runs(conn, name)?;
-    let fragments = load_fragments(conn, name, &runs)?;
-    let series = load_series_summaries(conn, name, &runs)?;
-    let points = load_points(conn, name)?;
-    let versions = load_versions(conn, name)?;
+    let runs = load_runs(conn, name, scope)?;
+    let fragments = load_fragments(conn, name, scope, &runs)?;
+    let series = load_series_summaries(conn, name, scope, &runs)?;
+    let points = load_points(conn, name, scope)?;
+    let versions = load_versions(conn, name, scope)?;
     Ok(CampaignData {
         info,
         runs,
@@ -276,18 +289,18 @@ fn load_info(conn: &Connection, name: &str, db: &str) -> Result<CampaignInfo> {
     }
 }
 
-fn load_grid(conn: &Connection, name: &str) -> Result<Vec<GridStatus>> {
+fn load_grid(conn: &Connection, name: &str, scope: Option<&str>) -> Result<Vec<GridStatus>> {
     let mut stmt = conn.prepare(
         "SELECT j.radius, j.theta, j.v0, COUNT(*),
                 SUM(j.status = 'done'), SUM(j.status = 'pending'),
                 SUM(j.status = 'running'), SUM(j.status = 'failed')
          FROM campaign_jobs cj JOIN jobs j ON j.key = cj.key
-         WHERE cj.campaign = ?1
+         WHERE cj.campaign = ?1 AND (?2 IS NULL OR cj.key IN (SELECT value FROM json_each(?2)))
          GROUP BY j.radius, j.theta, j.v0
          ORDER BY j.radius, j.theta DESC, j.v0",
     )?;
     let rows = stmt
-        .query_map([name], |r| {
+        .query_map(params![name, scope], |r| {
             Ok(GridStatus {
                 radius: r.get(0)?,
                 theta: r.get(1)?,
@@ -303,16 +316,17 @@ fn load_grid(conn: &Connection, name: &str) -> Result<Vec<GridStatus>> {
     Ok(rows)
 }
 
-fn load_runs(conn: &Connection, name: &str) -> Result<Vec<RunRow>> {
+fn load_runs(conn: &Connection, name: &str, scope: Option<&str>) -> Result<Vec<RunRow>> {
     let mut stmt = conn.prepare(
         "SELECT key, radius, theta, v0, vn, seed, n_polygons, m_total, m_max, m_2nd,
                 m_avg, n_fragments, damage_ratio, e0, specific_energy, plate_force_max,
                 t_plate_force_max, e_kinetic_final / e0
-         FROM campaign_points WHERE campaign = ?1
+         FROM campaign_points
+         WHERE campaign = ?1 AND (?2 IS NULL OR key IN (SELECT value FROM json_each(?2)))
          ORDER BY radius, theta DESC, v0, seed",
     )?;
     let rows = stmt
-        .query_map([name], |r| {
+        .query_map(params![name, scope], |r| {
             Ok(RunRow {
                 key: r.get(0)?,
                 radius: r.get(1)?,
@@ -338,7 +352,12 @@ fn load_runs(conn: &Connection, name: &str) -> Result<Vec<RunRow>> {
     Ok(rows)
 }
 
-fn load_fragments(conn: &Connection, name: &str, runs: &[RunRow]) -> Result<Vec<RunFragments>> {
+fn load_fragments(
+    conn: &Connection,
+    name: &str,
+    scope: Option<&str>,
+    runs: &[RunRow],
+) -> Result<Vec<RunFragments>> {
     let index: HashMap<&str, usize> = runs
         .iter()
         .enumerate()
@@ -348,10 +367,10 @@ fn load_fragments(conn: &Connection, name: &str, runs: &[RunRow]) -> Result<Vec<
     let mut stmt = conn.prepare(
         "SELECT f.key, f.mass, f.vx, f.vy
          FROM campaign_jobs cj JOIN fragments f ON f.key = cj.key
-         WHERE cj.campaign = ?1
+         WHERE cj.campaign = ?1 AND (?2 IS NULL OR cj.key IN (SELECT value FROM json_each(?2)))
          ORDER BY f.key, f.idx",
     )?;
-    let mut rows = stmt.query([name])?;
+    let mut rows = stmt.query(params![name, scope])?;
     let mut last: Option<(String, usize)> = None;
     while let Some(r) = rows.next()? {
         let key = r.get_ref(0)?.as_str().map_err(rusqlite::Error::from)?;
@@ -379,6 +398,7 @@ fn load_fragments(conn: &Connection, name: &str, runs: &[RunRow]) -> Result<Vec<
 fn load_series_summaries(
     conn: &Connection,
     name: &str,
+    scope: Option<&str>,
     runs: &[RunRow],
 ) -> Result<Vec<Option<SeriesSummary>>> {
     let index: HashMap<&str, usize> = runs
@@ -390,7 +410,8 @@ fn load_series_summaries(
     let mut stmt = conn.prepare(
         "WITH s AS (SELECT s.key, s.t, s.plate_force, s.e_kinetic
                     FROM campaign_jobs cj JOIN series s ON s.key = cj.key
-                    WHERE cj.campaign = ?1),
+                    WHERE cj.campaign = ?1
+                      AND (?2 IS NULL OR cj.key IN (SELECT value FROM json_each(?2)))),
               a AS (SELECT key, COUNT(*) AS n, MIN(t) AS t0, MAX(t) AS t1,
                            MIN(e_kinetic) AS ek,
                            MIN(CASE WHEN plate_force > 0 THEN t END) AS c0,
@@ -400,7 +421,7 @@ fn load_series_summaries(
          FROM a JOIN s ON s.key = a.key AND s.e_kinetic = a.ek
          GROUP BY a.key",
     )?;
-    let mut rows = stmt.query([name])?;
+    let mut rows = stmt.query(params![name, scope])?;
     while let Some(r) = rows.next()? {
         let key = r.get_ref(0)?.as_str().map_err(rusqlite::Error::from)?;
         let Some(&i) = index.get(key) else { continue };
@@ -418,7 +439,7 @@ fn load_series_summaries(
     Ok(out)
 }
 
-fn load_points(conn: &Connection, name: &str) -> Result<Vec<PointStats>> {
+fn load_points(conn: &Connection, name: &str, scope: Option<&str>) -> Result<Vec<PointStats>> {
     // The observables per run, normalised as in the tables.
     const OBS: [&str; 7] = [
         "m_max / m_total",
@@ -442,7 +463,9 @@ fn load_points(conn: &Connection, name: &str) -> Result<Vec<PointStats>> {
         .collect();
     let sql = format!(
         "WITH p AS (SELECT radius, theta, v0, vn, specific_energy, {cols}
-                    FROM campaign_points WHERE campaign = ?1),
+                    FROM campaign_points
+                    WHERE campaign = ?1
+                      AND (?2 IS NULL OR key IN (SELECT value FROM json_each(?2)))),
               m AS (SELECT radius, theta, v0, COUNT(*) AS n, AVG(vn) AS vn,
                            AVG(specific_energy) AS se, {means}
                     FROM p GROUP BY radius, theta, v0)
@@ -456,7 +479,7 @@ fn load_points(conn: &Connection, name: &str) -> Result<Vec<PointStats>> {
     );
     let mut stmt = conn.prepare(&sql)?;
     let rows = stmt
-        .query_map(params![name], |r| {
+        .query_map(params![name, scope], |r| {
             let n = r.get::<_, i64>(3)? as usize;
             let stat = |k: usize| -> rusqlite::Result<Stat> {
                 Ok(Stat::from_moments(r.get(6 + 2 * k)?, r.get(7 + 2 * k)?, n))
@@ -481,17 +504,17 @@ fn load_points(conn: &Connection, name: &str) -> Result<Vec<PointStats>> {
     Ok(rows)
 }
 
-fn load_versions(conn: &Connection, name: &str) -> Result<Vec<VersionCount>> {
+fn load_versions(conn: &Connection, name: &str, scope: Option<&str>) -> Result<Vec<VersionCount>> {
     let mut stmt = conn.prepare(
         "SELECT j.code_version, j.model_version, COUNT(*)
          FROM campaign_jobs cj JOIN jobs j ON j.key = cj.key
          JOIN runs r ON r.key = j.key
-         WHERE cj.campaign = ?1
+         WHERE cj.campaign = ?1 AND (?2 IS NULL OR cj.key IN (SELECT value FROM json_each(?2)))
          GROUP BY j.code_version, j.model_version
          ORDER BY j.model_version, j.code_version",
     )?;
     let rows = stmt
-        .query_map([name], |r| {
+        .query_map(params![name, scope], |r| {
             Ok(VersionCount {
                 code_version: r.get(0)?,
                 model_version: r.get(1)?,
@@ -568,6 +591,92 @@ pub fn load_details(conn: &Connection, keys: &[String]) -> Result<HashMap<String
         }
     }
     Ok(out)
+}
+
+/// One model point of a campaign that sweeps model parameters: the values of the
+/// swept keys and the jobs that have them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelPoint {
+    /// The swept keys and their values at this point, in key order.
+    pub values: Vec<(String, serde_json::Value)>,
+    /// Job keys of the campaign at this point.
+    pub keys: Vec<String>,
+}
+
+/// The model keys campaign `name` sweeps (the `swept` list of its `model_json`;
+/// empty for a campaign that sweeps none).
+pub fn swept_keys(conn: &Connection, name: &str) -> Result<Vec<String>> {
+    let json: Option<String> = conn
+        .query_row(
+            "SELECT model_json FROM campaigns WHERE name = ?1",
+            [name],
+            |r| r.get(0),
+        )
+        .map(Some)
+        .or_else(|e| match e {
+            rusqlite::Error::QueryReturnedNoRows => Ok(None),
+            e => Err(e),
+        })?;
+    let model: serde_json::Value = json
+        .and_then(|j| serde_json::from_str(&j).ok())
+        .unwrap_or_default();
+    Ok(model["swept"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(|k| k.as_str().map(String::from))
+                .collect()
+        })
+        .unwrap_or_default())
+}
+
+/// The model points of campaign `name` over the keys `swept`: its jobs grouped by
+/// their values of those keys (read from `params_json`), ordered by the values
+/// (numbers ascending, others as text).
+pub fn load_model_points(
+    conn: &Connection,
+    name: &str,
+    swept: &[String],
+) -> Result<Vec<ModelPoint>> {
+    let mut stmt = conn.prepare(
+        "SELECT j.key, j.params_json FROM campaign_jobs cj JOIN jobs j ON j.key = cj.key
+         WHERE cj.campaign = ?1 ORDER BY cj.position",
+    )?;
+    let mut rows = stmt.query([name])?;
+    let mut points: Vec<ModelPoint> = Vec::new();
+    while let Some(r) = rows.next()? {
+        let key: String = r.get(0)?;
+        let text: String = r.get(1)?;
+        let params: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| ReportError::Params {
+                key: key.clone(),
+                reason: e.to_string(),
+            })?;
+        let values: Vec<(String, serde_json::Value)> = swept
+            .iter()
+            .map(|k| (k.clone(), params[k.as_str()].clone()))
+            .collect();
+        match points.iter_mut().find(|p| p.values == values) {
+            Some(p) => p.keys.push(key),
+            None => points.push(ModelPoint {
+                values,
+                keys: vec![key],
+            }),
+        }
+    }
+    let order = |a: &serde_json::Value, b: &serde_json::Value| match (a.as_f64(), b.as_f64()) {
+        (Some(x), Some(y)) => x.total_cmp(&y),
+        _ => a.to_string().cmp(&b.to_string()),
+    };
+    points.sort_by(|a, b| {
+        a.values
+            .iter()
+            .zip(&b.values)
+            .map(|((_, x), (_, y))| order(x, y))
+            .find(|o| o.is_ne())
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    Ok(points)
 }
 
 #[cfg(test)]

@@ -413,27 +413,52 @@ pub struct Chosen {
     pub why: &'static str,
 }
 
+/// The run of group `g` with the lowest seed at speed `v0`.
+fn first_at(data: &CampaignData, g: &GroupFits, v0: f64) -> Option<usize> {
+    g.runs
+        .iter()
+        .copied()
+        .filter(|&i| data.runs[i].v0 == v0)
+        .min_by_key(|&i| data.runs[i].seed)
+}
+
+/// The grid speed of group `g` nearest its primary critical point (in log v0).
+fn near_critical(data: &CampaignData, g: &GroupFits) -> Option<f64> {
+    g.primary.as_ref().ok().and_then(|c| {
+        g.runs
+            .iter()
+            .map(|&i| data.runs[i].v0)
+            .min_by(|a, b| (a / c.v0_c).ln().abs().total_cmp(&(b / c.v0_c).ln().abs()))
+    })
+}
+
+/// The run (lowest seed) of group `g` at the grid speed nearest its primary v_c.
+pub fn nearest_critical_run(data: &CampaignData, g: &GroupFits) -> Option<usize> {
+    near_critical(data, g).and_then(|v0| first_at(data, g, v0))
+}
+
+/// The file name of the crack picture of a run.
+pub fn crack_file_name(radius: f64, theta: f64, v0: f64, seed: i64) -> String {
+    format!(
+        "crack_R{}_theta{}_v0{}_seed{}.svg",
+        tag(radius),
+        tag(theta),
+        tag(v0),
+        seed
+    )
+}
+
 /// Per (R, theta): the runs (lowest seed) at the lowest v0, nearest the primary v_c
 /// and at the highest v0, without repeats.
 pub fn choose(data: &CampaignData, fits: &Fits) -> Vec<Vec<Chosen>> {
     fits.groups
         .iter()
         .map(|g| {
-            let first_at = |v0: f64| {
-                g.runs
-                    .iter()
-                    .copied()
-                    .filter(|&i| data.runs[i].v0 == v0)
-                    .min_by_key(|&i| data.runs[i].seed)
-            };
+            let first_at = |v0: f64| first_at(data, g, v0);
             let v: Vec<f64> = g.runs.iter().map(|&i| data.runs[i].v0).collect();
             let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
             let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            let near = g.primary.as_ref().ok().and_then(|c| {
-                v.iter()
-                    .copied()
-                    .min_by(|a, b| (a / c.v0_c).ln().abs().total_cmp(&(b / c.v0_c).ln().abs()))
-            });
+            let near = near_critical(data, g);
             let mut out: Vec<Chosen> = Vec::new();
             for (v0, why) in [
                 (Some(lo), "lowest v0"),
@@ -538,13 +563,7 @@ pub fn crack_figures(
             match crack_svg(run.n_polygons, details.get(&run.key)) {
                 Ok(svg) => set.svg(
                     Section::CrackPatterns,
-                    format!(
-                        "crack_R{}_theta{}_v0{}_seed{}.svg",
-                        tag(g.radius),
-                        tag(g.theta),
-                        tag(run.v0),
-                        run.seed
-                    ),
+                    crack_file_name(g.radius, g.theta, run.v0, run.seed),
                     &svg,
                     title,
                     "The disc reassembled: every polygon at its initial place, coloured by \

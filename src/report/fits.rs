@@ -8,7 +8,7 @@
 //! least squares and maximum likelihood) at the grid velocity nearest v0_c and at
 //! every grid velocity above it, from the fragments pooled over seeds without each
 //! run's largest. Across the campaign: the velocity-distribution collapse exponents
-//! (MODEL.md section 6) over the velocities at or above v_c, at the largest angle and
+//! (docs/MODEL.md section 6) over the velocities at or above v_c, at the largest angle and
 //! the largest radius that has at least three of them; gamma and lambda2 over R at the
 //! velocity nearest 400 cm/s (the paper's) that the most radii (at least three) share
 //! at or above their v_c. With two groups a shift and a scale line any two

@@ -2,7 +2,8 @@
 //! [`data`] reads it with SQL, [`fits`] runs the estimators and assembles
 //! `fits.json`, [`tables`] renders Markdown and CSV, [`figures`] and
 //! [`distributions`] draw the SVG plots (with [`plots`]) and crack patterns (with
-//! [`pictures`]), [`markdown`] writes `report.md`, [`build`] ties them together.
+//! [`pictures`]), [`markdown`] writes `report.md`, [`build`] ties them together;
+//! [`model_points`] reports a campaign that sweeps model parameters, point by point.
 
 pub mod build;
 pub mod data;
@@ -11,6 +12,7 @@ pub mod error;
 pub mod figures;
 pub mod fits;
 pub mod markdown;
+pub mod model_points;
 pub mod pictures;
 pub mod plots;
 pub mod tables;

@@ -1,5 +1,5 @@
 //! The co-rotational Euler-Bernoulli beam between the centres of mass of two bonded
-//! polygons, and its breaking rule (MODEL.md section 2, "Beams" and "Breaking").
+//! polygons, and its breaking rule (docs/MODEL.md section 2, "Beams" and "Breaking").
 //!
 //! With the chord `d = x_j - x_i`, `l = |d|`, `e_t = d / l`, `e_n` = `e_t` turned by
 //! +90 degrees, the chord rotation `dphi` since the start and the body rotations
@@ -10,7 +10,7 @@
 //! `-(E_b I / l0)(4 theta_i + 2 theta_j)`, `-(E_b I / l0)(2 theta_i + 4 theta_j)`.
 //! These are minus the gradient of the elastic energy
 //! `E_b w l0 eps^2 / 2 + (E_b I / l0)(2 theta_i^2 + 2 theta_i theta_j + 2 theta_j^2)`;
-//! the transverse force uses `l0 l` where MODEL.md writes `l0^2` (equal to first
+//! the transverse force uses `l0 l` where docs/MODEL.md writes `l0^2` (equal to first
 //! order) so that the forces are exactly conservative and the total angular momentum
 //! is exactly conserved.
 

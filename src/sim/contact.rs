@@ -1,5 +1,5 @@
 //! Contact forces: polygon-polygon overlap (elastic normal force, normal damping,
-//! Cundall-Strack friction) and the frictionless plate (MODEL.md section 2).
+//! Cundall-Strack friction) and the frictionless plate (docs/MODEL.md section 2).
 //!
 //! A pair remembers the last axis that separated it (or its last contact normal) and
 //! tests it first; once the test finds a gap, the pair also remembers how far it may

@@ -1,6 +1,6 @@
 //! The initial geometry: a vectorizable random lattice, its Voronoi tessellation
 //! (`voronoice`), the disc cut out of it, and the beams between edge-sharing polygons
-//! (MODEL.md section 1).
+//! (docs/MODEL.md section 1).
 
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use rand_chacha::ChaCha12Rng;

@@ -1,5 +1,5 @@
 //! The simulator: a 2D disc of Voronoi polygons bonded by breakable beams, hitting a
-//! frictionless plate (MODEL.md). Pure computation: no I/O, no database, no printing.
+//! frictionless plate (docs/MODEL.md). Pure computation: no I/O, no database, no printing.
 //!
 //! Entry points: [`simulate`] runs one impact and returns its observables;
 //! [`Disc::build`] makes the initial geometry alone (for pictures).

@@ -1,4 +1,4 @@
-//! The observables of one run (MODEL.md section 5): what `simulate --json` prints and
+//! The observables of one run (docs/MODEL.md section 5): what `simulate --json` prints and
 //! what the store keeps.
 
 use serde::{Deserialize, Serialize};

@@ -656,7 +656,7 @@ impl World {
     }
 }
 
-/// Runs one impact from the initial state until the stop rule (MODEL.md section 3)
+/// Runs one impact from the initial state until the stop rule (docs/MODEL.md section 3)
 /// and returns its observables.
 pub fn simulate(params: &Params, opts: &RunOptions) -> Result<RunResult, SimError> {
     let started = Instant::now();

@@ -1,4 +1,4 @@
-//! Folding shard databases into a target by job key (`shatter merge`, DESIGN.md
+//! Folding shard databases into a target by job key (`shatter merge`, docs/ARCHITECTURE.md
 //! "Scale-out"). Each shard is attached (`ATTACH DATABASE`) and copied with
 //! `INSERT ... SELECT` in one `BEGIN IMMEDIATE` transaction, so a merge interrupted at
 //! any moment leaves every shard either fully merged or not at all. Nothing is

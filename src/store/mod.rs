@@ -1,6 +1,6 @@
 //! The SQLite result store: opening with the pragmas and migrations ([`db`]),
 //! registering campaigns and claiming jobs ([`jobs`]), writing results ([`results`]).
-//! The schema is the SQL interface users query (`migrations/`, DESIGN.md "Store").
+//! The schema is the SQL interface users query (`migrations/`, docs/ARCHITECTURE.md "Store").
 
 pub mod db;
 pub mod jobs;

@@ -1,0 +1,463 @@
+//! The report of a campaign that sweeps model parameters: one full report per model
+//! point (the jobs that share the values of the swept keys) in a folder of its own,
+//! and a summary that sets the points side by side: `model_points.csv` with a column
+//! per swept key (the three critical points and their spread, the critical specific
+//! energy, tau at v_c by both estimators with the fragments in each fit, the mass
+//! fraction in fragments of 3 to 100 polygons at v_c, the crack picture at v_c), and
+//! plots of the observables against v0 with one curve per model point.
+
+use std::fmt::Write;
+use std::path::Path;
+
+use serde_json::{json, Value};
+
+use super::build::{write_single, ReportSummary};
+use super::data::{load_model_points, CampaignData, ModelPoint, PointStats, Stat};
+use super::error::{write_file, ReportError, Result};
+use super::figures::{crack_file_name, fmt_short, nearest_critical_run, tag, theta_label};
+use super::fits::{FitOptions, Fits, GroupFits};
+use super::plots::{write_svg, Plot, PlotPoint, Series, SeriesStyle};
+use super::tables::{fmt_num, Cell, Column, Table};
+use crate::analysis::CriticalMethod;
+
+/// Smallest and largest fragment, in polygon masses, of the "intermediate" mass
+/// fraction.
+const INTERMEDIATE: (f64, f64) = (3.0, 100.0);
+
+/// The text of a swept value (strings without quotes).
+fn value_text(v: &Value) -> String {
+    match v {
+        Value::String(s) => s.clone(),
+        other => other.to_string(),
+    }
+}
+
+/// The folder of a model point: `key=value` of every swept key, joined by `_`.
+pub fn point_dir(point: &ModelPoint) -> String {
+    point
+        .values
+        .iter()
+        .map(|(k, v)| format!("{k}={}", value_text(v)))
+        .collect::<Vec<_>>()
+        .join("_")
+}
+
+/// The label of a model point in legends: `key = value, ...`.
+fn point_label(point: &ModelPoint) -> String {
+    point
+        .values
+        .iter()
+        .map(|(k, v)| format!("{k} = {}", value_text(v)))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// The mean over the runs at `v0` of `group` of the mass fraction in fragments of
+/// 3 to 100 polygon masses (each run's own m_tot / N_polygons).
+fn intermediate_fraction(data: &CampaignData, group: &GroupFits, v0: f64) -> Option<f64> {
+    let fractions: Vec<f64> = group
+        .runs
+        .iter()
+        .filter(|&&i| data.runs[i].v0 == v0)
+        .map(|&i| {
+            let run = &data.runs[i];
+            let unit = run.unit_mass();
+            let inside: f64 = data.fragments[i]
+                .mass
+                .iter()
+                .filter(|&&m| m >= INTERMEDIATE.0 * unit && m <= INTERMEDIATE.1 * unit)
+                .sum();
+            inside / run.m_total
+        })
+        .collect();
+    (!fractions.is_empty()).then(|| fractions.iter().sum::<f64>() / fractions.len() as f64)
+}
+
+/// One row of the summary: a model point at one (R, theta).
+struct Row<'a> {
+    point: &'a ModelPoint,
+    dir: String,
+    data: &'a CampaignData,
+    group: &'a GroupFits,
+}
+
+impl Row<'_> {
+    fn critical(&self, m: CriticalMethod) -> Option<(f64, f64, f64, f64)> {
+        self.group
+            .critical
+            .iter()
+            .find(|(k, _)| *k == m)
+            .and_then(|(_, e)| e.as_ref().ok())
+            .map(|c| {
+                (
+                    c.v0_c,
+                    c.v0_c_err,
+                    c.specific_energy_c,
+                    c.specific_energy_c_err,
+                )
+            })
+    }
+
+    /// (max - min) / mean of the three critical velocities, if all three are located.
+    fn spread(&self) -> Option<f64> {
+        let v: Vec<f64> = CriticalMethod::ALL
+            .iter()
+            .filter_map(|&m| self.critical(m).map(|c| c.0))
+            .collect();
+        (v.len() == 3).then(|| {
+            let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            (hi - lo) / (v.iter().sum::<f64>() / 3.0)
+        })
+    }
+
+    fn json(&self) -> Value {
+        let crit: serde_json::Map<String, Value> = CriticalMethod::ALL
+            .iter()
+            .map(|&m| {
+                let v = match self.critical(m) {
+                    Some((v, e, se, see)) => json!({
+                        "v0_c": v, "v0_c_err": finite(e),
+                        "specific_energy_c": se, "specific_energy_c_err": finite(see),
+                    }),
+                    None => Value::Null,
+                };
+                (m.name().to_string(), v)
+            })
+            .collect();
+        let tau = self.group.tau.iter().find(|t| t.at_critical);
+        let values: serde_json::Map<String, Value> = self.point.values.iter().cloned().collect();
+        json!({
+            "model": values,
+            "dir": self.dir,
+            "radius": self.group.radius,
+            "theta": self.group.theta,
+            "runs": self.group.runs.len(),
+            "critical": crit,
+            "spread": self.spread(),
+            "tau_v0": tau.map(|t| t.v0),
+            "tau_ls": tau.and_then(|t| t.ls.as_ref().ok()).map(|f| json!({
+                "tau": f.tau, "tau_err": f.tau_err, "n": f.n_in_range, "bins": f.bins_used,
+            })),
+            "tau_mle": tau.and_then(|t| t.mle.as_ref().ok()).map(|f| json!({
+                "tau": f.tau, "tau_err": f.tau_err, "n_tail": f.n_tail, "m_min": f.m_min,
+            })),
+            "intermediate_fraction": tau.and_then(|t| intermediate_fraction(self.data, self.group, t.v0)),
+            "crack_picture": self.crack_picture(),
+        })
+    }
+
+    /// The sub-report's crack picture of the run nearest the primary v_c.
+    fn crack_picture(&self) -> Option<String> {
+        let run = nearest_critical_run(self.data, self.group)?;
+        let r = &self.data.runs[run];
+        Some(format!(
+            "{}/{}",
+            self.dir,
+            crack_file_name(self.group.radius, self.group.theta, r.v0, r.seed)
+        ))
+    }
+}
+
+fn finite(x: f64) -> Value {
+    if x.is_finite() {
+        json!(x)
+    } else {
+        Value::Null
+    }
+}
+
+fn summary_table(swept: &[String], rows: &[Row]) -> Table {
+    let mut columns: Vec<Column> = swept.iter().map(|k| Column::new(k, "")).collect();
+    columns.extend([
+        Column::new("R", "cm"),
+        Column::new("theta", "deg"),
+        Column::new("runs", ""),
+        Column::est("v0_c m_2nd peak", "cm/s"),
+        Column::est("v0_c M2/M1 peak", "cm/s"),
+        Column::est("v0_c m_max inflection", "cm/s"),
+        Column::new("spread", "%"),
+        Column::est("E0/m_tot at m_max inflection", "erg/g"),
+        Column::new("tau v0", "cm/s"),
+        Column::est("tau LS", ""),
+        Column::new("LS n", ""),
+        Column::est("tau MLE", ""),
+        Column::new("MLE n", ""),
+        Column::new("3-100 polygon mass fraction", ""),
+        Column::new("crack picture at v_c", ""),
+    ]);
+    let mut t = Table::new(
+        "model_points",
+        "Model points side by side (tau and the mass fraction at the grid velocity nearest the primary v_c)",
+        columns,
+    );
+    for row in rows {
+        let j = row.json();
+        let mut cells: Vec<Cell> = row
+            .point
+            .values
+            .iter()
+            .map(|(_, v)| match v.as_f64() {
+                Some(x) if v.is_number() => Cell::Exact(x),
+                _ => Cell::Text(value_text(v)),
+            })
+            .collect();
+        let est = |c: Option<(f64, f64)>| match c {
+            Some((v, e)) => Cell::Est(v, e.is_finite().then_some(e)),
+            None => Cell::Missing,
+        };
+        cells.extend([
+            Cell::Exact(row.group.radius),
+            Cell::Exact(row.group.theta),
+            Cell::Int(row.group.runs.len() as i64),
+            est(row
+                .critical(CriticalMethod::SecondLargestPeak)
+                .map(|c| (c.0, c.1))),
+            est(row
+                .critical(CriticalMethod::AverageMassPeak)
+                .map(|c| (c.0, c.1))),
+            est(row
+                .critical(CriticalMethod::LargestInflection)
+                .map(|c| (c.0, c.1))),
+            row.spread().map_or(Cell::Missing, |s| Cell::Num(100.0 * s)),
+            est(row
+                .critical(CriticalMethod::LargestInflection)
+                .map(|c| (c.2, c.3))),
+            j["tau_v0"].as_f64().map_or(Cell::Missing, Cell::Exact),
+            est(j["tau_ls"]["tau"]
+                .as_f64()
+                .map(|t| (t, j["tau_ls"]["tau_err"].as_f64().unwrap_or(f64::NAN)))),
+            j["tau_ls"]["n"].as_i64().map_or(Cell::Missing, Cell::Int),
+            est(j["tau_mle"]["tau"]
+                .as_f64()
+                .map(|t| (t, j["tau_mle"]["tau_err"].as_f64().unwrap_or(f64::NAN)))),
+            j["tau_mle"]["n_tail"]
+                .as_i64()
+                .map_or(Cell::Missing, Cell::Int),
+            j["intermediate_fraction"]
+                .as_f64()
+                .map_or(Cell::Missing, Cell::Num),
+            j["crack_picture"]
+                .as_str()
+                .map_or(Cell::Missing, |s| Cell::Text(s.to_string())),
+        ]);
+        t.rows.push(cells);
+    }
+    t
+}
+
+/// The seed means of one observable against v0 at (R, theta), as plot points.
+fn curve(
+    data: &CampaignData,
+    radius: f64,
+    theta: f64,
+    y: fn(&PointStats) -> Stat,
+) -> Vec<PlotPoint> {
+    data.points
+        .iter()
+        .filter(|p| p.radius == radius && p.theta == theta)
+        .map(|p| {
+            let s = y(p);
+            match s.se {
+                Some(e) => PlotPoint::with_err(p.v0, s.mean, e),
+                None => PlotPoint::new(p.v0, s.mean),
+            }
+        })
+        .collect()
+}
+
+/// Writes the report of campaign `name`, which sweeps the model keys `swept`, into
+/// `dir`: a sub-report per model point and the summary.
+pub fn write_model_report(
+    conn: &rusqlite::Connection,
+    name: &str,
+    db: &str,
+    dir: &Path,
+    opts: &FitOptions,
+    swept: &[String],
+) -> Result<ReportSummary> {
+    let points = load_model_points(conn, name, swept)?;
+    let mut done = Vec::new();
+    let mut skipped = Vec::new();
+    let mut total = ReportSummary {
+        dir: dir.to_path_buf(),
+        runs: 0,
+        incomplete_points: 0,
+        figures: 0,
+        missing_figures: 0,
+        notes: 0,
+        tables: 0,
+    };
+    for point in &points {
+        let sub = point_dir(point);
+        match write_single(conn, name, db, &dir.join(&sub), opts, Some(&point.keys)) {
+            Ok((s, data, fits)) => {
+                total.runs += s.runs;
+                total.incomplete_points += s.incomplete_points;
+                total.figures += s.figures;
+                total.missing_figures += s.missing_figures;
+                total.notes += s.notes;
+                total.tables += s.tables;
+                done.push((point, sub, data, fits));
+            }
+            Err(ReportError::NoRuns { .. }) => skipped.push(point),
+            Err(e) => return Err(e),
+        }
+    }
+    if done.is_empty() {
+        return Err(ReportError::NoRuns {
+            name: name.to_string(),
+            jobs: points.iter().map(|p| p.keys.len()).sum(),
+            pending: 0,
+            running: 0,
+            failed: 0,
+        });
+    }
+    let rows: Vec<Row> = done
+        .iter()
+        .flat_map(
+            |(point, sub, data, fits): &(&ModelPoint, String, CampaignData, Fits)| {
+                fits.groups.iter().map(move |group| Row {
+                    point,
+                    dir: sub.clone(),
+                    data,
+                    group,
+                })
+            },
+        )
+        .collect();
+    let table = summary_table(swept, &rows);
+    write_file(&dir.join("model_points.csv"), &table.to_csv())?;
+    total.tables += 1;
+    let json = json!({
+        "campaign": name,
+        "swept": swept,
+        "points": rows.iter().map(Row::json).collect::<Vec<_>>(),
+        "without_runs": skipped.iter().map(|p| point_dir(p)).collect::<Vec<_>>(),
+    });
+    let pretty = serde_json::to_string_pretty(&json).unwrap_or_else(|_| json.to_string());
+    write_file(&dir.join("fits.json"), &(pretty + "\n"))?;
+
+    // One plot per observable and (R, theta), a curve per model point.
+    let mut groups: Vec<(f64, f64)> = rows
+        .iter()
+        .map(|r| (r.group.radius, r.group.theta))
+        .collect();
+    groups.sort_by(|a, b| a.0.total_cmp(&b.0).then(b.1.total_cmp(&a.1)));
+    groups.dedup();
+    type Obs = (
+        &'static str,
+        &'static str,
+        &'static str,
+        fn(&PointStats) -> Stat,
+    );
+    let observables: [Obs; 4] = [
+        ("m_max", "m_max / m_tot", "Largest fragment", |p| p.m_max),
+        ("m_2nd", "m_2nd / m_tot", "Second-largest fragment", |p| {
+            p.m_2nd
+        }),
+        ("m2m1", "(M2/M1) / m_tot", "Average fragment mass", |p| {
+            p.m_avg
+        }),
+        ("nf", "N_f", "Number of fragments", |p| p.n_fragments),
+    ];
+    let mut figures = Vec::new();
+    for &(radius, theta) in &groups {
+        for (stem, y_label, what, y) in observables {
+            let mut plot = Plot::new(
+                format!(
+                    "{what}, R = {} cm, {}",
+                    fmt_short(radius),
+                    theta_label(theta)
+                ),
+                "v0 (cm/s)",
+                y_label,
+            );
+            for (k, (point, _, data, _)) in done.iter().enumerate() {
+                let pts = curve(data, radius, theta, y);
+                if !pts.is_empty() {
+                    plot = plot.series(
+                        Series::new(point_label(point), pts, SeriesStyle::LineAndMarkers).colour(k),
+                    );
+                }
+            }
+            let file = format!("{stem}_vs_v0_R{}_theta{}.svg", tag(radius), tag(theta));
+            write_svg(&plot, &dir.join(&file))?;
+            figures.push((file, plot.title.clone()));
+        }
+    }
+    total.figures += figures.len();
+
+    let mut md = String::new();
+    let _ = writeln!(md, "# Report: {name} (model sweep)\n");
+    if let Some((_, _, data, _)) = done.first() {
+        if !data.info.description.is_empty() {
+            let _ = writeln!(md, "{}\n", data.info.description);
+        }
+        let _ = writeln!(
+            md,
+            "- Database `{db}`, campaign spec `{}`.",
+            data.info.spec_file
+        );
+    }
+    let _ = writeln!(
+        md,
+        "- Swept model keys: {}; {} model points with runs{}.",
+        swept
+            .iter()
+            .map(|k| format!("`{k}`"))
+            .collect::<Vec<_>>()
+            .join(", "),
+        done.len(),
+        if skipped.is_empty() {
+            String::new()
+        } else {
+            format!(
+                ", {} without runs yet ({})",
+                skipped.len(),
+                skipped
+                    .iter()
+                    .map(|p| point_label(p))
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            )
+        }
+    );
+    let _ = writeln!(
+        md,
+        "- {} finished runs; each model point has its full report in its own folder (linked in the table).",
+        total.runs
+    );
+    let _ = writeln!(
+        md,
+        "- This report: `shatter report` {}.\n",
+        crate::code_version()
+    );
+    let _ = writeln!(md, "## Model points\n");
+    let _ = writeln!(
+        md,
+        "Spread: (largest - smallest) / mean of the three critical velocities. tau and the \
+         mass fraction in fragments of {} to {} polygon masses (m_tot / N_polygons of each run) \
+         are taken at the grid velocity nearest the primary critical point (the first of m_2nd \
+         peak, M2/M1 peak, m_max inflection that could be located), fragments pooled over seeds \
+         without each run's largest. LS n and MLE n: fragments in each fit. Missing entries: \
+         see the model point's own report.\n",
+        fmt_num(INTERMEDIATE.0),
+        fmt_num(INTERMEDIATE.1)
+    );
+    md.push_str(&table.to_markdown());
+    md.push('\n');
+    let _ = writeln!(md, "Reports of the model points:\n");
+    for (point, sub, _, _) in &done {
+        let _ = writeln!(md, "- [{}]({sub}/report.md)", point_label(point));
+    }
+    let _ = writeln!(
+        md,
+        "\n## Observables against v0, one curve per model point\n"
+    );
+    for (file, title) in &figures {
+        let _ = writeln!(md, "![{title}]({file})\n");
+    }
+    write_file(&dir.join("report.md"), &md)?;
+    Ok(total)
+}
