@@ -157,3 +157,28 @@ fn forced_huge_time_step_diverges_with_a_reason() {
     let e = error_of(&["--radius", "4", "--set", "dt=1e-5", "--force"]);
     assert!(e.contains("diverged"), "{e}");
 }
+
+/// A reader that closes the pipe early (`| head -1`) ends `shatter` quietly: no panic
+/// message about a broken pipe.
+#[test]
+fn a_closed_stdout_pipe_ends_quietly() {
+    use std::io::Read;
+    use std::process::{Command, Stdio};
+    let mut child = Command::new(env!("CARGO_BIN_EXE_shatter"))
+        .args(["simulate", "--radius", "4", "--v0", "300", "--json"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // The reader goes away before the run ends: its output goes to a closed pipe.
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let mut nothing = String::new();
+    assert_eq!(
+        out.stdout.as_slice().read_to_string(&mut nothing).unwrap(),
+        0
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(!err.contains("Broken pipe"), "{err}");
+}

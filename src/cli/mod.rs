@@ -59,6 +59,7 @@ pub struct ExitError {
 
 /// Parses the command line, runs it and maps errors to exit codes.
 pub fn main() -> ExitCode {
+    default_sigpipe();
     let cli = Cli::parse();
     init_tracing();
     let result = match cli.command {
@@ -81,6 +82,17 @@ pub fn main() -> ExitCode {
             eprintln!("error: {e:#}");
             ExitCode::from(code)
         }
+    }
+}
+
+/// A closed pipe on stdout (`shatter query ... | head`) ends the process quietly, as
+/// for other Unix tools, instead of a panic on the next print. Every store write is
+/// one transaction, so being ended there loses nothing but the run in progress.
+fn default_sigpipe() {
+    #[cfg(unix)]
+    // SAFETY: restores the default disposition of one signal before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }
 
