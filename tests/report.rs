@@ -446,6 +446,10 @@ fn a_model_sweep_reports_each_point_and_sets_them_side_by_side() {
     let spec = "name = \"ms\"\n[sweep]\nradius = [3.0]\n\
                 v0 = [200.0, 400.0, 700.0, 1000.0, 1500.0]\ntheta = [90.0]\nseeds = 2\n\
                 weibull_k = [0.0, 4.0]\nfriction = [0.3]\n[output]\nseries_every = 100\n";
+    let one = "name = \"one\"\n[model]\nfriction = 0.3\n[sweep]\nradius = [3.0]\n\
+               v0 = [200.0, 400.0, 700.0, 1000.0, 1500.0]\ntheta = [90.0]\nseeds = 2\n\
+               weibull_k = [0.0, 4.0]\n[output]\nseries_every = 100\n";
+    std::fs::write(dir.path().join("one.toml"), one).unwrap();
     std::fs::write(dir.path().join("ms.toml"), spec).unwrap();
     let plan = ok(dir.path(), &["plan", "ms.toml"]);
     assert!(plan.contains("weibull_k 2: 0.0, 4.0 (model)"), "{plan}");
@@ -489,4 +493,12 @@ fn a_model_sweep_reports_each_point_and_sets_them_side_by_side() {
     let a = std::fs::read_to_string(rep.join("friction=0.3_weibull_k=0.0/points.csv")).unwrap();
     let b = std::fs::read_to_string(rep.join("friction=0.3_weibull_k=4.0/points.csv")).unwrap();
     assert_ne!(a, b);
+    // The same jobs under one swept key: the summary is also drawn against the key.
+    ok(dir.path(), &["run", "one.toml"]);
+    ok(dir.path(), &["report", "one", "--out", "one"]);
+    let one = dir.path().join("one");
+    for plot in ["critical_vs_weibull_k.svg", "spread_vs_weibull_k.svg"] {
+        assert!(one.join(plot).exists(), "{plot}");
+    }
+    assert!(!rep.join("critical_vs_weibull_k.svg").exists());
 }

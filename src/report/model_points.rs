@@ -386,6 +386,9 @@ pub fn write_model_report(
             figures.push((file, plot.title.clone()));
         }
     }
+    if let [key] = swept {
+        figures.extend(lever_figures(dir, key, &rows)?);
+    }
     total.figures += figures.len();
 
     let mut md = String::new();
@@ -460,4 +463,117 @@ pub fn write_model_report(
     }
     write_file(&dir.join("report.md"), &md)?;
     Ok(total)
+}
+
+/// With one numeric swept key: the three critical velocities, their spread, tau at
+/// v_c by both estimators and the intermediate mass fraction against the key's value,
+/// a curve per (R, theta). Returns (file, title) of each plot written.
+fn lever_figures(dir: &Path, key: &str, rows: &[Row]) -> Result<Vec<(String, String)>> {
+    let lever = |r: &Row| r.point.values.first().and_then(|(_, v)| v.as_f64());
+    if rows.iter().any(|r| lever(r).is_none()) {
+        return Ok(Vec::new());
+    }
+    let mut groups: Vec<(f64, f64)> = rows
+        .iter()
+        .map(|r| (r.group.radius, r.group.theta))
+        .collect();
+    groups.sort_by(|a, b| a.0.total_cmp(&b.0).then(b.1.total_cmp(&a.1)));
+    groups.dedup();
+    let at = |g: (f64, f64)| format!("R = {} cm, {}", fmt_short(g.0), theta_label(g.1));
+    let points = |g: (f64, f64), y: &dyn Fn(&Row) -> Option<(f64, f64)>| -> Vec<PlotPoint> {
+        let mut v: Vec<PlotPoint> = rows
+            .iter()
+            .filter(|r| (r.group.radius, r.group.theta) == g)
+            .filter_map(|r| {
+                let x = lever(r)?;
+                let (m, e) = y(r)?;
+                Some(if e.is_finite() {
+                    PlotPoint::with_err(x, m, e)
+                } else {
+                    PlotPoint::new(x, m)
+                })
+            })
+            .collect();
+        v.sort_by(|a, b| a.x.total_cmp(&b.x));
+        v
+    };
+    let json_est = |r: &Row, method: &str| {
+        let j = r.json();
+        let t = j[method]["tau"].as_f64()?;
+        Some((t, j[method]["tau_err"].as_f64().unwrap_or(f64::NAN)))
+    };
+    let mut plots: Vec<(String, Plot)> = Vec::new();
+    let mut critical = Plot::new(
+        format!("Critical velocity against {key}"),
+        key,
+        "v0_c (cm/s)",
+    );
+    let mut spread = Plot::new(
+        format!("Spread of the three criteria against {key}"),
+        key,
+        "(max - min) / mean of v0_c",
+    );
+    let mut tau = Plot::new(format!("tau at v_c against {key}"), key, "tau");
+    let mut fraction = Plot::new(
+        format!("Mass in fragments of 3 to 100 polygons at v_c, against {key}"),
+        key,
+        "mass fraction",
+    );
+    let mut k = 0;
+    for &g in &groups {
+        for (method, name) in [
+            (CriticalMethod::SecondLargestPeak, "m_2nd peak"),
+            (CriticalMethod::AverageMassPeak, "M2/M1 peak"),
+            (CriticalMethod::LargestInflection, "m_max inflection"),
+        ] {
+            critical = critical.series(
+                Series::new(
+                    format!("{name}, {}", at(g)),
+                    points(g, &|r| r.critical(method).map(|c| (c.0, c.1))),
+                    SeriesStyle::LineAndMarkers,
+                )
+                .colour(k),
+            );
+            k += 1;
+        }
+        spread = spread.series(Series::new(
+            at(g),
+            points(g, &|r| r.spread().map(|s| (s, f64::NAN))),
+            SeriesStyle::LineAndMarkers,
+        ));
+        for method in ["tau_ls", "tau_mle"] {
+            tau = tau.series(Series::new(
+                format!(
+                    "{}, {}",
+                    if method == "tau_ls" { "LS" } else { "MLE" },
+                    at(g)
+                ),
+                points(g, &|r| json_est(r, method)),
+                SeriesStyle::LineAndMarkers,
+            ));
+        }
+        fraction = fraction.series(Series::new(
+            at(g),
+            points(g, &|r| {
+                r.json()["intermediate_fraction"]
+                    .as_f64()
+                    .map(|f| (f, f64::NAN))
+            }),
+            SeriesStyle::LineAndMarkers,
+        ));
+    }
+    plots.push((format!("critical_vs_{key}.svg"), critical));
+    plots.push((format!("spread_vs_{key}.svg"), spread));
+    plots.push((format!("tau_vs_{key}.svg"), tau));
+    plots.push((format!("fraction_vs_{key}.svg"), fraction));
+    let mut out = Vec::new();
+    for (file, mut plot) in plots {
+        plot.series.retain(|s| !s.points.is_empty());
+        if plot.series.is_empty() {
+            continue;
+        }
+        write_svg(&plot, &dir.join(&file))?;
+        out.push((file, plot.title.clone()));
+    }
+    Ok(out)
 }
