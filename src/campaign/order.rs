@@ -9,9 +9,25 @@ use std::cmp::Ordering;
 
 use super::Job;
 
-/// Where `seed` stands in `seeds` (those not in the list go last).
-fn seed_rank(seeds: &[u64], seed: u64) -> usize {
-    seeds.iter().position(|&s| s == seed).unwrap_or(seeds.len())
+/// Where each seed stands in `seeds` (those not in the list go last): a lookup in
+/// O(log n), so that ordering a campaign of many seeds stays O(n log n).
+struct SeedRank(Vec<(u64, usize)>);
+
+impl SeedRank {
+    fn new(seeds: &[u64]) -> SeedRank {
+        let mut v: Vec<(u64, usize)> = seeds.iter().copied().zip(0..).collect();
+        // The first listing of a seed wins, as a linear search would find it.
+        v.sort_by_key(|&(s, i)| (s, i));
+        v.dedup_by_key(|&mut (s, _)| s);
+        SeedRank(v)
+    }
+
+    fn of(&self, seed: u64) -> usize {
+        match self.0.binary_search_by_key(&seed, |&(s, _)| s) {
+            Ok(k) => self.0[k].1,
+            Err(_) => usize::MAX,
+        }
+    }
 }
 
 /// Cost proxies of a job, largest first: disc radius in polygon sizes, normal
@@ -27,26 +43,31 @@ fn cost(job: &Job) -> [f64; 3] {
 
 /// The jobs in dispatch order (see the module docs); ties keep their sweep order.
 pub fn dispatch_order(jobs: &[Job], seeds: &[u64]) -> Vec<Job> {
-    let mut out = jobs.to_vec();
-    out.sort_by(|a, b| {
-        seed_rank(seeds, a.params.seed)
-            .cmp(&seed_rank(seeds, b.params.seed))
-            .then_with(|| {
-                let (ca, cb) = (cost(a), cost(b));
-                ca.iter()
-                    .zip(&cb)
-                    .map(|(x, y)| y.total_cmp(x))
-                    .find(|o| *o != Ordering::Equal)
-                    .unwrap_or(Ordering::Equal)
-            })
+    let rank = SeedRank::new(seeds);
+    // The sort key of every job, computed once.
+    let keys: Vec<(usize, [f64; 3])> = jobs
+        .iter()
+        .map(|j| (rank.of(j.params.seed), cost(j)))
+        .collect();
+    let mut order: Vec<usize> = (0..jobs.len()).collect();
+    order.sort_by(|&a, &b| {
+        let ((ra, ca), (rb, cb)) = (&keys[a], &keys[b]);
+        ra.cmp(rb).then_with(|| {
+            ca.iter()
+                .zip(cb)
+                .map(|(x, y)| y.total_cmp(x))
+                .find(|o| *o != Ordering::Equal)
+                .unwrap_or(Ordering::Equal)
+        })
     });
-    out
+    order.into_iter().map(|i| jobs[i].clone()).collect()
 }
 
 /// The jobs of the first `n` seeds of `seeds` (all of them when `n` covers the list).
 pub fn first_seeds(jobs: &[Job], seeds: &[u64], n: usize) -> Vec<Job> {
+    let rank = SeedRank::new(seeds);
     jobs.iter()
-        .filter(|j| seed_rank(seeds, j.params.seed) < n)
+        .filter(|j| rank.of(j.params.seed) < n)
         .cloned()
         .collect()
 }
