@@ -141,7 +141,7 @@ impl Default for Params {
 pub const IMPACT_KEYS: [&str; 4] = ["radius", "v0", "theta", "seed"];
 
 impl Params {
-    /// Every parameter key, in declaration order.
+    /// Every parameter key, in alphabetical order.
     pub fn keys() -> Vec<String> {
         match serde_json::to_value(Params::default()) {
             Ok(Value::Object(m)) => m.keys().cloned().collect(),
@@ -149,7 +149,7 @@ impl Params {
         }
     }
 
-    /// The parameters as a JSON object (keys in declaration order).
+    /// The parameters as a JSON object (keys in alphabetical order).
     pub fn to_json(&self) -> Map<String, Value> {
         match serde_json::to_value(self) {
             Ok(Value::Object(m)) => m,

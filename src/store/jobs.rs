@@ -458,6 +458,38 @@ mod tests {
     }
 
     #[test]
+    fn every_model_parameter_is_a_column_of_job_params() {
+        let (_d, mut s) = store();
+        let c = campaign(&SPEC.replace(
+            "seeds = 2",
+            "seeds = 2\nweibull_k = [0, 5]\ntension_only = [true, false]",
+        ));
+        s.register(&c).unwrap();
+        let mut stmt = s.conn.prepare("SELECT * FROM job_params").unwrap();
+        let mut names: Vec<String> = stmt.column_names().map(String::from).collect();
+        assert_eq!(names[..2], ["key", "model_version"]);
+        names.drain(..2);
+        names.sort();
+        let mut want = crate::sim::Params::keys();
+        want.sort();
+        assert_eq!(names, want, "the view follows sim::Params");
+        for job in &c.jobs {
+            let (k, tension, eps, integrator): (f64, bool, f64, String) = s
+                .conn
+                .query_row(
+                    "SELECT weibull_k, tension_only, eps_th, integrator FROM job_params WHERE key = ?1",
+                    [&job.key],
+                    |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)),
+                )
+                .unwrap();
+            assert_eq!(k, job.params.weibull_k);
+            assert_eq!(tension, job.params.tension_only);
+            assert_eq!(eps, 0.007);
+            assert_eq!(integrator, "gear");
+        }
+    }
+
+    #[test]
     fn same_name_other_model_is_refused() {
         let (_d, mut s) = store();
         s.register(&campaign(SPEC)).unwrap();
