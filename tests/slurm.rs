@@ -4,7 +4,8 @@
 //!
 //! - `real_slurm_array_and_merge_match_a_local_run` submits to a real Slurm
 //!   (`.ci/slurm-up.sh` starts a one-node cluster) and waits for the array and the
-//!   merge. It is skipped, with a message, only where `sbatch` is not on PATH.
+//!   merge. It is skipped, with a message, only where `sbatch` is not on PATH or no
+//!   controller answers `scontrol ping`; under `CI=true` it fails instead.
 //! - `scripts_run_by_hand_match_a_local_run` runs the same generated scripts with
 //!   bash, as Slurm would (`SLURM_ARRAY_TASK_ID` = 1..N), so the scripts and `shatter
 //!   merge` are tested everywhere; it also checks that merging again changes nothing.
@@ -165,11 +166,39 @@ fn logs(out: &Path) -> String {
     s
 }
 
+/// Why the real Slurm test cannot run here, or `None` when a controller answers:
+/// `sbatch` must be on PATH and `scontrol ping` must report the controller UP.
+fn slurm_unavailable() -> Option<String> {
+    if !on_path("sbatch") {
+        return Some("sbatch is not on PATH".into());
+    }
+    match Command::new("scontrol").arg("ping").output() {
+        Ok(out) => {
+            let text = String::from_utf8_lossy(&out.stdout).into_owned();
+            if out.status.success() && text.contains("UP") {
+                None
+            } else {
+                Some(format!(
+                    "no Slurm controller answers (scontrol ping: {})",
+                    text.trim()
+                ))
+            }
+        }
+        Err(e) => Some(format!("scontrol cannot run: {e}")),
+    }
+}
+
 #[test]
 fn real_slurm_array_and_merge_match_a_local_run() {
-    if !on_path("sbatch") {
+    if let Some(why) = slurm_unavailable() {
+        // CI installs and starts a one-node Slurm (.ci/slurm-up.sh): there a missing
+        // controller is a failure, not a reason to skip.
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "CI=true but the real Slurm test cannot run: {why}"
+        );
         eprintln!(
-            "SKIPPED real_slurm_array_and_merge_match_a_local_run: sbatch is not on PATH \
+            "SKIPPED real_slurm_array_and_merge_match_a_local_run: {why} \
              (.ci/slurm-up.sh installs and starts a one-node Slurm)"
         );
         return;

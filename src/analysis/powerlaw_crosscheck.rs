@@ -1,7 +1,8 @@
 //! Cross-check of the maximum-likelihood tau and m_min against an independent
 //! implementation, Python's `powerlaw` package (Alstott, Bullmore & Plenz 2014), on the
 //! same masses. Runs only where `python3 -c "import powerlaw"` works and says that it
-//! skipped otherwise; the estimator's own tests do not depend on it.
+//! skipped otherwise (under `CI=true`, where `.ci/run` installs the package, its
+//! absence fails the test); the estimator's own tests do not depend on it.
 
 use std::io::Write;
 use std::process::Command;
@@ -20,6 +21,11 @@ fn python_powerlaw_available() -> bool {
 #[test]
 fn mle_agrees_with_python_powerlaw() {
     if !python_powerlaw_available() {
+        // CI installs the package (.ci/run): there its absence is a failure.
+        assert!(
+            std::env::var("CI").as_deref() != Ok("true"),
+            "CI=true but python3 cannot import `powerlaw` (.ci/run installs it)"
+        );
         println!(
             "skipped: python3 with the `powerlaw` package is not available (pip install powerlaw)"
         );
