@@ -1,9 +1,12 @@
 //! The command line: one file per subcommand (a clap struct and its `run`). The only
 //! module that prints for the user.
 
+use std::path::Path;
 use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
+
+use crate::store::Store;
 
 mod merge;
 mod plan;
@@ -78,10 +81,36 @@ pub fn main() -> ExitCode {
                 .downcast_ref::<ExitError>()
                 .map(|x| x.code)
                 .unwrap_or(EXIT_FAILURE);
-            eprintln!("error: {e:#}");
+            let message = format!("{e:#}");
+            eprintln!("error: {message}");
+            if let Some(note) = disk_full_note(&message) {
+                eprintln!("{note}");
+            }
             ExitCode::from(code)
         }
     }
+}
+
+/// Opens `db` read-only for a command that only reads, printing the store's note (an
+/// `immutable` fallback) to stderr.
+pub(crate) fn open_read_only(db: &Path) -> anyhow::Result<Store> {
+    let store = Store::open_read_only(db)?;
+    if let Some(note) = store.note() {
+        eprintln!("note: {note}");
+    }
+    Ok(store)
+}
+
+/// What to tell the user after SQLite's "database or disk is full": committed
+/// transactions may sit in the `-wal` file, which is part of the database.
+fn disk_full_note(message: &str) -> Option<&'static str> {
+    message.contains("database or disk is full").then_some(
+        "note: the disk is full. Every job reported done is committed, but may be only in \
+         the database's `-wal` file (FILE-wal beside FILE): that file is part of the \
+         database. Never delete it; copy it together with the database if you move it, or \
+         once there is space, fold it in (`sqlite3 FILE 'PRAGMA wal_checkpoint(TRUNCATE)'`, \
+         or the next `shatter run` on the database when it ends).",
+    )
 }
 
 fn init_tracing() {
@@ -91,4 +120,20 @@ fn init_tracing() {
         .with_env_filter(filter)
         .with_writer(std::io::stderr)
         .try_init();
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn disk_full_names_the_wal_file() {
+        let note = disk_full_note("x.sqlite: running demo: database or disk is full").unwrap();
+        assert!(note.contains("-wal"), "{note}");
+        assert!(
+            note.contains("copy it together with the database"),
+            "{note}"
+        );
+        assert!(disk_full_note("x.sqlite: database is locked").is_none());
+    }
 }

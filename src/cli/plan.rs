@@ -8,7 +8,7 @@ use anyhow::Context;
 
 use super::query::{print_table, Cell};
 use crate::campaign;
-use crate::store::{JobState, Store};
+use crate::store::JobState;
 
 /// Arguments of `shatter plan`.
 #[derive(Debug, clap::Args)]
@@ -29,7 +29,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let db = args.db.display().to_string();
     let keys: Vec<String> = campaign.jobs.iter().map(|j| j.key.clone()).collect();
     let states = if args.db.exists() {
-        let mut store = Store::open_read_only(&args.db).with_context(|| format!("opening {db}"))?;
+        let mut store = super::open_read_only(&args.db)?;
         store.check_campaign(&campaign)?;
         store
             .states(&keys)

@@ -8,8 +8,6 @@ use std::path::PathBuf;
 use anyhow::Context;
 use rusqlite::types::ValueRef;
 
-use crate::store::Store;
-
 /// Output formats of `query`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
 pub enum Format {
@@ -187,7 +185,7 @@ fn csv_field(s: &str) -> String {
 /// Runs `shatter query`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let db = args.db.display().to_string();
-    let store = Store::open_read_only(&args.db)?;
+    let store = super::open_read_only(&args.db)?;
     let mut stmt = store
         .conn()
         .prepare(&args.sql)

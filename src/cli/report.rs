@@ -5,7 +5,6 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use crate::report::{write_report, FitOptions};
-use crate::store::Store;
 
 /// Arguments of `shatter report`.
 #[derive(Debug, clap::Args)]
@@ -24,7 +23,7 @@ pub struct Args {
 pub fn run(args: Args) -> anyhow::Result<()> {
     let started = Instant::now();
     let db = args.db.display().to_string();
-    let store = Store::open_read_only(&args.db)?;
+    let store = super::open_read_only(&args.db)?;
     let dir = args
         .out
         .unwrap_or_else(|| PathBuf::from("reports").join(&args.campaign));

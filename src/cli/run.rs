@@ -40,7 +40,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let campaign = campaign::load(&args.spec)?;
     let db = args.db.display().to_string();
     let stop = runner::signals::install().context("installing the signal handlers")?;
-    let mut store = Store::open(&args.db).with_context(|| format!("opening {db}"))?;
+    let mut store = Store::open(&args.db)?;
     let new = store
         .register(&campaign)
         .with_context(|| format!("{db}: registering the campaign"))?;

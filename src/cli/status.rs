@@ -6,7 +6,6 @@ use std::path::PathBuf;
 use anyhow::Context;
 
 use super::query::{print_table, Cell};
-use crate::store::Store;
 
 /// Arguments of `shatter status`.
 #[derive(Debug, clap::Args)]
@@ -21,7 +20,7 @@ pub struct Args {
 /// Runs `shatter status`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let db = args.db.display().to_string();
-    let store = Store::open_read_only(&args.db)?;
+    let store = super::open_read_only(&args.db)?;
     let counts = store.counts(args.campaign.as_deref())?;
     if counts.is_empty() {
         println!("{db}: no campaigns yet");

@@ -1,16 +1,17 @@
 //! Opening the store: WAL, `synchronous=NORMAL`, `foreign_keys=ON`, a busy timeout,
-//! immediate write transactions, and the schema migrated to the latest version with
-//! `rusqlite_migration` (guarded by `PRAGMA user_version`). Migrations are the files
-//! `migrations/NNNN_name.sql`, embedded at build time; a database whose schema is
-//! newer than this binary is refused.
+//! immediate write transactions, and the schema migrated to the latest version
+//! (guarded by `PRAGMA user_version`, in one immediate transaction). Migrations are the
+//! files `migrations/NNNN_name.sql`, embedded at build time. A database whose schema
+//! is newer than this binary is refused before anything in it changes; a new database
+//! appears complete or not at all (see [`Store::open`]); a read-only open never writes
+//! and falls back to `immutable=1` where SQLite cannot create the WAL index.
 
 use std::path::{Path, PathBuf};
 use std::sync::LazyLock;
-use std::time::Duration;
+use std::time::{Duration, Instant, SystemTime, UNIX_EPOCH};
 
 use include_dir::{include_dir, Dir};
-use rusqlite::{Connection, OpenFlags, TransactionBehavior};
-use rusqlite_migration::{Migrations, M};
+use rusqlite::{Connection, OpenFlags, TransactionBehavior, MAIN_DB};
 use thiserror::Error;
 
 static MIGRATIONS_DIR: Dir<'static> = include_dir!("$CARGO_MANIFEST_DIR/migrations");
@@ -37,9 +38,41 @@ pub enum StoreError {
     /// An SQLite error.
     #[error(transparent)]
     Sqlite(#[from] rusqlite::Error),
+    /// Opening or first reading the database failed (e.g. not a database).
+    #[error("{path}: {source}")]
+    Open {
+        /// The database.
+        path: String,
+        /// The error.
+        #[source]
+        source: rusqlite::Error,
+    },
+    /// Creating a new database failed.
+    #[error("{path}: cannot create the database: {source}")]
+    Create {
+        /// The database.
+        path: String,
+        /// The error.
+        #[source]
+        source: rusqlite::Error,
+    },
     /// Migrating the schema failed.
-    #[error("migrating the schema: {0}")]
-    Migration(#[from] rusqlite_migration::Error),
+    #[error("{path}: migrating the schema: {source}")]
+    Migrate {
+        /// The database.
+        path: String,
+        /// The error.
+        #[source]
+        source: rusqlite::Error,
+    },
+    /// A database opened for writing that this process cannot write.
+    #[error("{path}: read-only ({reason}); this command writes the database: use a copy in a writable folder")]
+    ReadOnly {
+        /// The database.
+        path: String,
+        /// What SQLite or the file system said.
+        reason: String,
+    },
     /// The database was written by a newer `shatter`.
     #[error("{path}: schema version {found} is newer than this binary's {supported}: use a newer shatter")]
     TooNew {
@@ -87,6 +120,7 @@ pub enum StoreError {
 pub struct Store {
     pub(crate) conn: Connection,
     path: PathBuf,
+    note: Option<String>,
 }
 
 /// The `user_version` of an open connection.
@@ -95,50 +129,135 @@ pub fn schema_version(conn: &Connection) -> Result<usize, StoreError> {
     Ok(v.max(0) as usize)
 }
 
+/// How long a read-only open waits for a database that another process is creating
+/// (no schema yet) to get its schema.
+pub const CREATION_WAIT: Duration = Duration::from_secs(5);
+
 impl Store {
     /// Opens (creating it if needed) the database at `path` for writing, and migrates
     /// it to the latest schema.
+    ///
+    /// Nothing is changed in a database that is refused: the schema version is read
+    /// before any pragma is set. A new database is built under a temporary name in the
+    /// same folder and linked into place complete (schema and WAL mode), so that
+    /// processes starting at once on a new path, and readers, never see it half made.
+    /// Migrations run in one `BEGIN IMMEDIATE` transaction that re-reads the version.
     pub fn open(path: &Path) -> Result<Store, StoreError> {
-        let mut conn = Connection::open(path)?;
-        conn.busy_timeout(BUSY_TIMEOUT)?;
-        let mode: String = conn.query_row("PRAGMA journal_mode = WAL", [], |r| r.get(0))?;
-        if !mode.eq_ignore_ascii_case("wal") {
-            tracing::warn!("{}: journal_mode is {mode}, not wal", path.display());
+        let name = path.display().to_string();
+        let in_place = if path.exists() {
+            false
+        } else {
+            !create_new(path)?
+        };
+        let mut flags = OpenFlags::SQLITE_OPEN_READ_WRITE | OpenFlags::SQLITE_OPEN_NO_MUTEX;
+        if in_place {
+            flags |= OpenFlags::SQLITE_OPEN_CREATE;
         }
-        conn.pragma_update(None, "synchronous", "NORMAL")?;
-        conn.pragma_update(None, "foreign_keys", "ON")?;
+        let opened = |source| StoreError::Open {
+            path: name.clone(),
+            source,
+        };
+        let mut conn = Connection::open_with_flags(path, flags).map_err(opened)?;
+        conn.busy_timeout(BUSY_TIMEOUT).map_err(opened)?;
+        // The version first: a refused database must stay as it is.
+        let found = match schema_version(&conn) {
+            Ok(v) => v,
+            Err(e) if !writable(path) => return Err(read_only(path, e)),
+            Err(StoreError::Sqlite(e)) => return Err(opened(e)),
+            Err(e) => return Err(e),
+        };
+        if found > *SCHEMA_VERSION {
+            return Err(StoreError::TooNew {
+                path: name,
+                found,
+                supported: *SCHEMA_VERSION,
+            });
+        }
+        if conn.is_readonly(MAIN_DB).map_err(opened)? || !writable(path) {
+            return Err(StoreError::ReadOnly {
+                path: name,
+                reason: "cannot write the file or its folder".into(),
+            });
+        }
+        set_write_pragmas(&conn, path).map_err(opened)?;
+        if found < *SCHEMA_VERSION {
+            migrate(&mut conn, &name)?;
+        }
+        conn.pragma_update(None, "foreign_keys", "ON")
+            .map_err(opened)?;
         conn.set_transaction_behavior(TransactionBehavior::Immediate);
-        let store = Store {
+        Ok(Store {
             conn,
             path: path.to_path_buf(),
-        };
-        store.check_not_newer()?;
-        let mut store = store;
-        store.migrate()?;
-        Ok(store)
+            note: None,
+        })
     }
 
     /// Opens an existing database read-only (`SQLITE_OPEN_READ_ONLY` and
-    /// `query_only`): nothing done through it can change the file.
+    /// `query_only`, URI file names off): nothing done through it can change the file.
+    ///
+    /// A WAL database in a folder this process cannot write (where SQLite cannot
+    /// create the `-shm` index) is opened `immutable=1` instead, with a
+    /// [`note`](Store::note) saying so. A database with no schema yet (being created
+    /// by another process) is waited for up to [`CREATION_WAIT`].
     pub fn open_read_only(path: &Path) -> Result<Store, StoreError> {
         if !path.exists() {
             return Err(StoreError::Missing(path.display().to_string()));
         }
-        let flags = OpenFlags::SQLITE_OPEN_READ_ONLY
-            | OpenFlags::SQLITE_OPEN_NO_MUTEX
-            | OpenFlags::SQLITE_OPEN_URI;
-        let conn = Connection::open_with_flags(path, flags)?;
-        conn.busy_timeout(BUSY_TIMEOUT)?;
-        conn.pragma_update(None, "query_only", "ON")?;
+        let name = path.display().to_string();
+        let opened = |source| StoreError::Open {
+            path: name.clone(),
+            source,
+        };
+        let (conn, note) = match open_ro(path, false) {
+            Ok(conn) => (conn, None),
+            Err(e) if is_wal_file(path) && !writable_dir(path) => {
+                let conn = open_ro(path, true).map_err(|_| opened(e))?;
+                let wal = wal_path(path);
+                let ignored = std::fs::metadata(&wal).is_ok_and(|m| m.len() > 0);
+                let mut note = format!(
+                    "{name}: opened as immutable: this process cannot write its folder, \
+                     which SQLite needs to read a WAL database; changes made while this \
+                     command runs are not seen"
+                );
+                if ignored {
+                    note.push_str(&format!(
+                        "; {} holds committed data that is NOT read: open the database \
+                         once where its folder is writable to fold it in",
+                        wal.display()
+                    ));
+                }
+                (conn, Some(note))
+            }
+            Err(e) => return Err(opened(e)),
+        };
         let store = Store {
             conn,
             path: path.to_path_buf(),
+            note,
         };
-        store.check_not_newer()?;
-        let found = schema_version(&store.conn)?;
+        let started = Instant::now();
+        let found = loop {
+            let found = schema_version(&store.conn).map_err(|e| match e {
+                StoreError::Sqlite(e) => opened(e),
+                e => e,
+            })?;
+            if found == 0 && started.elapsed() < CREATION_WAIT && store.is_empty()? {
+                std::thread::sleep(Duration::from_millis(20));
+                continue;
+            }
+            break found;
+        };
+        if found > *SCHEMA_VERSION {
+            return Err(StoreError::TooNew {
+                path: name,
+                found,
+                supported: *SCHEMA_VERSION,
+            });
+        }
         if found < *SCHEMA_VERSION {
             return Err(StoreError::TooOld {
-                path: store.path_str(),
+                path: name,
                 found,
                 supported: *SCHEMA_VERSION,
             });
@@ -151,43 +270,262 @@ impl Store {
         &self.conn
     }
 
+    /// The connection, mutable (for hooks such as a progress handler).
+    pub fn conn_mut(&mut self) -> &mut Connection {
+        &mut self.conn
+    }
+
     /// The database file.
     pub fn path(&self) -> &Path {
         &self.path
+    }
+
+    /// Something the user should know about how the database was opened (e.g. as
+    /// immutable), if anything.
+    pub fn note(&self) -> Option<&str> {
+        self.note.as_deref()
     }
 
     pub(crate) fn path_str(&self) -> String {
         self.path.display().to_string()
     }
 
-    fn check_not_newer(&self) -> Result<(), StoreError> {
-        let found = schema_version(&self.conn)?;
-        if found > *SCHEMA_VERSION {
-            return Err(StoreError::TooNew {
+    /// Whether the database has no tables at all (a new, empty file).
+    fn is_empty(&self) -> Result<bool, StoreError> {
+        let n: i64 = self
+            .conn
+            .query_row("SELECT count(*) FROM sqlite_master", [], |r| r.get(0))
+            .map_err(|source| StoreError::Open {
                 path: self.path_str(),
-                found,
-                supported: *SCHEMA_VERSION,
+                source,
+            })?;
+        Ok(n == 0)
+    }
+}
+
+/// Opens `path` read-only; `immutable` through a `file:` URI with `immutable=1`.
+pub(crate) fn open_ro(path: &Path, immutable: bool) -> Result<Connection, rusqlite::Error> {
+    let flags = OpenFlags::SQLITE_OPEN_READ_ONLY | OpenFlags::SQLITE_OPEN_NO_MUTEX;
+    let conn = if immutable {
+        let uri = format!("{}?immutable=1", file_uri(path));
+        Connection::open_with_flags(uri, flags | OpenFlags::SQLITE_OPEN_URI)?
+    } else {
+        Connection::open_with_flags(path, flags)?
+    };
+    conn.busy_timeout(BUSY_TIMEOUT)?;
+    conn.pragma_update(None, "query_only", "ON")?;
+    // The open is lazy: read the header now so that a failure shows here.
+    conn.query_row("PRAGMA user_version", [], |r| r.get::<_, i64>(0))?;
+    Ok(conn)
+}
+
+/// WAL, `synchronous=NORMAL` (outside any transaction).
+fn set_write_pragmas(conn: &Connection, path: &Path) -> Result<(), rusqlite::Error> {
+    let mode: String = conn.query_row("PRAGMA journal_mode = WAL", [], |r| r.get(0))?;
+    if !mode.eq_ignore_ascii_case("wal") {
+        tracing::warn!("{}: journal_mode is {mode}, not wal", path.display());
+    }
+    conn.pragma_update(None, "synchronous", "NORMAL")
+}
+
+/// Migrates `conn` to [`SCHEMA_VERSION`] in one immediate transaction, re-reading the
+/// version inside it (another process may have migrated meanwhile). Foreign keys must
+/// be off (the default of a new connection): migrations may rebuild tables.
+fn migrate(conn: &mut Connection, path: &str) -> Result<(), StoreError> {
+    let failed = |source| StoreError::Migrate {
+        path: path.to_string(),
+        source,
+    };
+    let tx = conn
+        .transaction_with_behavior(TransactionBehavior::Immediate)
+        .map_err(failed)?;
+    let found = schema_version(&tx).map_err(|e| match e {
+        StoreError::Sqlite(source) => failed(source),
+        e => e,
+    })?;
+    if found > *SCHEMA_VERSION {
+        return Err(StoreError::TooNew {
+            path: path.to_string(),
+            found,
+            supported: *SCHEMA_VERSION,
+        });
+    }
+    for sql in &MIGRATIONS[found..] {
+        tx.execute_batch(sql).map_err(failed)?;
+    }
+    if found < *SCHEMA_VERSION {
+        tx.pragma_update(None, "user_version", *SCHEMA_VERSION as i64)
+            .map_err(failed)?;
+    }
+    tx.commit().map_err(failed)
+}
+
+/// Creates the database `path` complete: built under a temporary name beside it, then
+/// hard-linked into place (which fails if `path` appeared meanwhile: then another
+/// process made it, and theirs is used). Returns false where the file system has no
+/// hard links: then the caller creates the file in place.
+fn create_new(path: &Path) -> Result<bool, StoreError> {
+    let name = path.display().to_string();
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let file = path
+        .file_name()
+        .map_or_else(|| "db".into(), |f| f.to_string_lossy().into_owned());
+    let nanos = SystemTime::now()
+        .duration_since(UNIX_EPOCH)
+        .map_or(0, |d| d.subsec_nanos());
+    let tmp = dir.join(format!(".{file}.new-{}-{nanos}", std::process::id()));
+    let remove_tmp = || {
+        for p in [tmp.clone(), wal_path(&tmp), shm_path(&tmp)] {
+            let _ = std::fs::remove_file(p);
+        }
+    };
+    let build = || -> Result<(), StoreError> {
+        let flags = OpenFlags::SQLITE_OPEN_READ_WRITE
+            | OpenFlags::SQLITE_OPEN_CREATE
+            | OpenFlags::SQLITE_OPEN_NO_MUTEX;
+        let created = |source| StoreError::Create {
+            path: name.clone(),
+            source,
+        };
+        let mut conn = Connection::open_with_flags(&tmp, flags).map_err(created)?;
+        conn.busy_timeout(BUSY_TIMEOUT).map_err(created)?;
+        // Schema in rollback-journal mode: once committed it is in the file itself,
+        // whatever happens to a `-wal` at close. Then the switch to WAL (the header).
+        migrate(&mut conn, &name)?;
+        set_write_pragmas(&conn, path).map_err(created)?;
+        conn.close().map_err(|(_, e)| created(e))?;
+        if std::fs::metadata(wal_path(&tmp)).is_ok_and(|m| m.len() > 0) {
+            return Err(StoreError::Create {
+                path: name.clone(),
+                source: rusqlite::Error::SqliteFailure(
+                    rusqlite::ffi::Error::new(rusqlite::ffi::SQLITE_IOERR),
+                    Some("the new database's WAL was not checkpointed at close".into()),
+                ),
             });
         }
         Ok(())
+    };
+    if let Err(e) = build() {
+        remove_tmp();
+        return Err(e);
     }
-
-    fn migrate(&mut self) -> Result<(), StoreError> {
-        let migrations = Migrations::new(MIGRATIONS.iter().map(|sql| M::up(sql)).collect());
-        if let Err(e) = migrations.to_latest(&mut self.conn) {
-            // Another process may have migrated between our read of user_version and
-            // our (immediate) transaction: then the schema is there and all is well.
-            if schema_version(&self.conn)? != *SCHEMA_VERSION {
-                return Err(e.into());
-            }
+    let linked = std::fs::hard_link(&tmp, path);
+    remove_tmp();
+    match linked {
+        Ok(()) => Ok(true),
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => Ok(true),
+        Err(e) => {
+            tracing::debug!("{name}: no hard link ({e}); creating the database in place");
+            Ok(false)
         }
-        Ok(())
     }
+}
+
+/// The error for a database that cannot be opened for writing.
+fn read_only(path: &Path, e: StoreError) -> StoreError {
+    StoreError::ReadOnly {
+        path: path.display().to_string(),
+        reason: match e {
+            StoreError::Sqlite(e) => e.to_string(),
+            e => e.to_string(),
+        },
+    }
+}
+
+/// Whether this process may write `path` and the folder it is in (`access(2)`).
+fn writable(path: &Path) -> bool {
+    access_w(path) && writable_dir(path)
+}
+
+/// Whether this process may create files in the folder of `path`.
+fn writable_dir(path: &Path) -> bool {
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => access_w(d),
+        _ => access_w(Path::new(".")),
+    }
+}
+
+fn access_w(path: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::ffi::OsStrExt;
+        let Ok(c) = std::ffi::CString::new(path.as_os_str().as_bytes()) else {
+            return false;
+        };
+        // SAFETY: a valid NUL-terminated path; access only reads it.
+        unsafe { libc::access(c.as_ptr(), libc::W_OK) == 0 }
+    }
+    #[cfg(not(unix))]
+    {
+        std::fs::metadata(path).is_ok_and(|m| !m.permissions().readonly())
+    }
+}
+
+/// Whether `path` must be read `immutable=1`: a WAL database in a folder this process
+/// cannot write (SQLite cannot create its `-shm` index there). An error if its `-wal`
+/// file then holds data, which an immutable read would miss.
+pub(crate) fn read_immutable(path: &Path) -> Result<bool, String> {
+    if !is_wal_file(path) || writable_dir(path) {
+        return Ok(false);
+    }
+    let wal = wal_path(path);
+    if std::fs::metadata(&wal).is_ok_and(|m| m.len() > 0) {
+        return Err(format!(
+            "{} holds committed data that cannot be read from a folder this process \
+             cannot write; open the database once where its folder is writable",
+            wal.display()
+        ));
+    }
+    Ok(true)
+}
+
+/// Whether the file's header says WAL mode (file format bytes 18 and 19 are 2).
+fn is_wal_file(path: &Path) -> bool {
+    use std::io::Read;
+    let mut head = [0u8; 20];
+    std::fs::File::open(path)
+        .and_then(|mut f| f.read_exact(&mut head))
+        .is_ok()
+        && head.starts_with(b"SQLite format 3\0")
+        && head[18] == 2
+        && head[19] == 2
+}
+
+/// `FILE-wal`: where SQLite keeps committed transactions not yet checkpointed.
+pub fn wal_path(path: &Path) -> PathBuf {
+    let mut s = path.as_os_str().to_owned();
+    s.push("-wal");
+    PathBuf::from(s)
+}
+
+fn shm_path(path: &Path) -> PathBuf {
+    let mut s = path.as_os_str().to_owned();
+    s.push("-shm");
+    PathBuf::from(s)
+}
+
+/// A `file:` URI for the existing `path` (`%`, `?` and `#` escaped), without query.
+pub(crate) fn file_uri(path: &Path) -> String {
+    let abs = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    let mut uri = String::from("file:");
+    for ch in abs.to_string_lossy().chars() {
+        match ch {
+            '%' => uri.push_str("%25"),
+            '?' => uri.push_str("%3f"),
+            '#' => uri.push_str("%23"),
+            c => uri.push(c),
+        }
+    }
+    uri
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rusqlite_migration::{Migrations, M};
 
     #[test]
     fn migrations_are_numbered_without_gaps() {

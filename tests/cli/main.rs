@@ -7,6 +7,7 @@ mod determinism;
 mod extend;
 mod query;
 mod resume;
+mod robustness;
 mod schema;
 mod shell;
 mod signals;
