@@ -1,12 +1,12 @@
 //! `shatter merge SHARD.sqlite... --into FILE`: folds shard databases (from
 //! `shatter run --shard K/N`, e.g. the tasks of `shatter slurm`) into one, by job key.
-//! Idempotent: merging a shard again changes nothing. Each shard is one transaction;
-//! a refused shard (another schema or model version) stops the merge with its name,
-//! after the shards before it were merged.
+//! Idempotent: merging a shard again changes nothing. Every shard is checked on its
+//! own (versions, integrity, row counts) before the target is opened or created, so a
+//! damaged or mistyped shard leaves no new target behind. Each shard is then one
+//! transaction; a shard refused at that point (a conflict with the target) stops the
+//! merge with its name, after the shards before it were merged.
 
 use std::path::PathBuf;
-
-use anyhow::Context;
 
 use crate::store::merge::{MergeError, ShardMerge};
 use crate::store::Store;
@@ -24,12 +24,15 @@ pub struct Args {
 
 /// Runs `shatter merge`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    // Before creating the target: a mistyped shard name should leave nothing behind.
+    // Before creating the target: a mistyped or damaged shard leaves nothing behind.
     if let Some(missing) = args.shards.iter().find(|p| !p.is_file()) {
         return Err(MergeError::Missing(missing.display().to_string()).into());
     }
+    for shard in &args.shards {
+        Store::check_shard(shard)?;
+    }
     let into = args.into.display().to_string();
-    let mut store = Store::open(&args.into).with_context(|| format!("opening {into}"))?;
+    let mut store = Store::open(&args.into)?;
     let mut total = ShardMerge::default();
     for shard in &args.shards {
         let m = store.merge_shard(shard)?;

@@ -3,7 +3,9 @@
 //! `INSERT ... SELECT` in one `BEGIN IMMEDIATE` transaction, so a merge interrupted at
 //! any moment leaves every shard either fully merged or not at all. Nothing is
 //! written to a shard; it is attached read-write only so that SQLite recovers the WAL
-//! of a killed writer and removes the `-wal` and `-shm` files when it is detached.
+//! of a killed writer and removes the `-wal` and `-shm` files when it is detached (in
+//! a folder this process cannot write, it is attached `immutable=1`, and refused if
+//! its `-wal` holds data).
 //!
 //! The rules, per job key:
 //! - done in the shard, not done in the target: the job row (with its provenance:
@@ -16,22 +18,46 @@
 //!   jobs.
 //!
 //! Campaigns and their job lists are unioned. Merging the same shard again changes
-//! nothing. A shard of another schema version, or with jobs of another model version,
-//! is refused before anything is written.
+//! nothing.
+//!
+//! A shard is refused, before anything is written, when it has another schema version
+//! or jobs of another model version; when it is damaged (`PRAGMA quick_check` fails,
+//! a job's parameter columns or key disagree with its `params_json`, or a run's
+//! `fragments`, `breaks` or `series` rows are not as many as the run itself says); or
+//! when a job done on both sides has different results (observables, fragments,
+//! series or breaks; the timings `wall_seconds` and `polygon_steps_per_second` and the
+//! provenance may differ). [`Store::check_shard`] makes the checks that need no
+//! target, read-only, so that a caller can check every shard before creating one.
 
 use std::path::{Path, PathBuf};
 
+use rusqlite::types::ValueRef;
 use rusqlite::{params, Connection, OptionalExtension, Transaction};
 use thiserror::Error;
 
-use super::db::{Store, StoreError, SCHEMA_VERSION};
-use crate::sim::MODEL_VERSION;
+use super::db::{open_ro, read_immutable, Store, StoreError, SCHEMA_VERSION};
+use crate::campaign::job_key;
+use crate::sim::{Params, MODEL_VERSION};
 
 /// The schema name under which a shard is attached.
 const SHARD: &str = "shard";
 
 /// Tables copied for each newly merged done job, parents first.
 const RESULT_TABLES: [&str; 4] = ["runs", "fragments", "series", "breaks"];
+
+/// Columns of `runs` that two runs of the same job may differ in (timings).
+const RUN_TIMINGS: [&str; 2] = ["wall_seconds", "polygon_steps_per_second"];
+
+/// The parameter columns of `jobs`, which two databases must agree on for a key.
+const JOB_PARAMS: [&str; 7] = [
+    "model_version",
+    "radius",
+    "v0",
+    "theta",
+    "seed",
+    "vn",
+    "params_json",
+];
 
 /// Why a shard could not be merged. Every variant names the shard file.
 #[derive(Debug, Error)]
@@ -74,13 +100,46 @@ pub enum MergeError {
         /// The campaign name.
         name: String,
     },
-    /// A job marked done in the shard without its `runs` row.
-    #[error("{path}: job {key} is done but has no results; the shard is damaged")]
+    /// A damaged shard: failed integrity check, rows missing or inconsistent.
+    #[error("{path}: the shard is damaged: {detail}; nothing merged")]
     Damaged {
+        /// The shard.
+        path: String,
+        /// What is wrong (naming the job key where there is one).
+        detail: String,
+    },
+    /// A shard that cannot be read completely from where it is.
+    #[error("{path}: {detail}")]
+    Unreadable {
+        /// The shard.
+        path: String,
+        /// Why.
+        detail: String,
+    },
+    /// A job done in both databases with different results.
+    #[error("{path}: job {key}: {field} is {ours} in the shard and {theirs} in the target; the same job must give the same results, nothing merged")]
+    Conflict {
         /// The shard.
         path: String,
         /// The job key.
         key: String,
+        /// Table, row and column, e.g. `fragments[3].mass`.
+        field: String,
+        /// The shard's value.
+        ours: String,
+        /// The target's value.
+        theirs: String,
+    },
+    /// Writing the target failed (the shard is not to blame).
+    #[error("{target}: writing the jobs of {path}: {source}")]
+    Target {
+        /// The target database.
+        target: String,
+        /// The shard.
+        path: String,
+        /// The error.
+        #[source]
+        source: rusqlite::Error,
     },
     /// An SQLite error while reading the shard or writing the target.
     #[error("{path}: {source}")]
@@ -123,8 +182,29 @@ impl ShardMerge {
 }
 
 impl Store {
+    /// Checks the shard database at `shard` on its own, read-only: schema and model
+    /// version, integrity, and its rows against themselves (see the module docs).
+    pub fn check_shard(shard: &Path) -> Result<(), MergeError> {
+        let name = shard.display().to_string();
+        if !shard.is_file() {
+            return Err(MergeError::Missing(name));
+        }
+        let sql = |source| MergeError::Sqlite {
+            path: name.clone(),
+            source,
+        };
+        let immutable = read_immutable(shard).map_err(|detail| MergeError::Unreadable {
+            path: name.clone(),
+            detail,
+        })?;
+        let conn = open_ro(shard, immutable).map_err(sql)?;
+        check_version(&conn, "main", &name)?;
+        check_contents(&conn, "main", &name)
+    }
+
     /// Folds the shard database at `shard` into this store (see the module docs), in
-    /// one transaction. Refuses a shard of another schema or model version.
+    /// one transaction. Refuses a shard of another schema or model version, a damaged
+    /// one, and one whose results conflict with the target's.
     pub fn merge_shard(&mut self, shard: &Path) -> Result<ShardMerge, MergeError> {
         let name = shard.display().to_string();
         if !shard.is_file() {
@@ -137,11 +217,17 @@ impl Store {
             path: name.clone(),
             source,
         };
+        let immutable = read_immutable(shard).map_err(|detail| MergeError::Unreadable {
+            path: name.clone(),
+            detail,
+        })?;
+        let uri = if immutable {
+            format!("{}?mode=ro&immutable=1", super::db::file_uri(shard))
+        } else {
+            shard_uri(shard)
+        };
         self.conn
-            .execute(
-                &format!("ATTACH DATABASE ?1 AS {SHARD}"),
-                [shard_uri(shard)],
-            )
+            .execute(&format!("ATTACH DATABASE ?1 AS {SHARD}"), [uri])
             .map_err(sql)?;
         let result = self.merge_attached(&name);
         let detached = self
@@ -158,32 +244,63 @@ impl Store {
             path: name.to_string(),
             source,
         };
-        let found = shard_schema_version(&self.conn).map_err(sql)?;
-        if found != *SCHEMA_VERSION {
-            return Err(MergeError::Schema {
+        check_version(&self.conn, SHARD, name)?;
+        let target = self.path_str();
+        let tx = self
+            .conn
+            .transaction()
+            .map_err(|source| MergeError::Target {
+                target: target.clone(),
                 path: name.to_string(),
-                found,
-                expected: *SCHEMA_VERSION,
-            });
-        }
-        let tx = self.conn.transaction().map_err(sql)?;
-        let counts = merge_in(&tx, name)?;
+                source,
+            })?;
+        check_contents(&tx, SHARD, name)?;
+        let counts = merge_in(&tx, name, &target)?;
         tx.commit().map_err(sql)?;
         Ok(counts)
     }
 }
 
-/// The merge proper, inside the target's transaction, with the shard attached.
-fn merge_in(tx: &Transaction, name: &str) -> Result<ShardMerge, MergeError> {
+/// Refuses a database `schema` of another schema version than this binary's.
+fn check_version(conn: &Connection, schema: &str, name: &str) -> Result<(), MergeError> {
+    let found: i64 = conn
+        .query_row(&format!("PRAGMA {schema}.user_version"), [], |r| r.get(0))
+        .map_err(|source| MergeError::Sqlite {
+            path: name.to_string(),
+            source,
+        })?;
+    let found = found.max(0) as usize;
+    if found != *SCHEMA_VERSION {
+        return Err(MergeError::Schema {
+            path: name.to_string(),
+            found,
+            expected: *SCHEMA_VERSION,
+        });
+    }
+    Ok(())
+}
+
+/// The checks of a shard that need no target: integrity, model version, each job's
+/// parameters against its `params_json` and key, each run's rows against its counts.
+fn check_contents(conn: &Connection, s: &str, name: &str) -> Result<(), MergeError> {
     let sql = |source| MergeError::Sqlite {
         path: name.to_string(),
         source,
     };
-    // Refusals first: nothing is written for a shard that cannot be merged.
-    let other_model: Option<(i64, i64)> = tx
+    let damaged = |detail: String| MergeError::Damaged {
+        path: name.to_string(),
+        detail,
+    };
+    let integrity: String = conn
+        .query_row(&format!("PRAGMA {s}.quick_check(1)"), [], |r| r.get(0))
+        .map_err(sql)?;
+    if integrity != "ok" {
+        return Err(damaged(format!("integrity check: {integrity}")));
+    }
+    let other_model: Option<(i64, i64)> = conn
         .query_row(
             &format!(
-                "SELECT model_version, count(*) FROM {SHARD}.jobs WHERE model_version != ?1
+                "SELECT model_version, count(*) FROM {s}.jobs WHERE model_version != ?1
                  GROUP BY model_version ORDER BY model_version LIMIT 1"
             ),
             [MODEL_VERSION],
@@ -199,6 +316,282 @@ fn merge_in(tx: &Transaction, name: &str) -> Result<ShardMerge, MergeError> {
             expected: MODEL_VERSION,
         });
     }
+
+    // Every job: its columns and key follow from its parameters.
+    let mut stmt = conn
+        .prepare(&format!(
+            "SELECT key, radius, v0, theta, seed, vn, params_json FROM {s}.jobs ORDER BY key"
+        ))
+        .map_err(sql)?;
+    let mut rows = stmt.query([]).map_err(sql)?;
+    while let Some(r) = rows.next().map_err(sql)? {
+        let key: String = r.get(0).map_err(sql)?;
+        let json: String = r.get(6).map_err(sql)?;
+        let p: Params = serde_json::from_str(&json).map_err(|e| {
+            damaged(format!(
+                "job {key}: params_json is not a parameter set: {e}"
+            ))
+        })?;
+        let columns: [(&str, f64, f64); 5] = [
+            ("radius", r.get(1).map_err(sql)?, p.radius),
+            ("v0", r.get(2).map_err(sql)?, p.v0),
+            ("theta", r.get(3).map_err(sql)?, p.theta),
+            (
+                "seed",
+                r.get::<_, i64>(4).map_err(sql)? as f64,
+                p.seed as f64,
+            ),
+            ("vn", r.get(5).map_err(sql)?, p.vn()),
+        ];
+        for (column, stored, from_json) in columns {
+            if stored.to_bits() != from_json.to_bits() {
+                return Err(damaged(format!(
+                    "job {key}: jobs.{column} is {stored} but its params_json says {from_json}"
+                )));
+            }
+        }
+        let want = job_key(&p);
+        if want != key {
+            return Err(damaged(format!(
+                "job {key}: its params_json hashes to another key ({want})"
+            )));
+        }
+    }
+    drop(rows);
+    drop(stmt);
+
+    // Every job's results: exactly when done, as many rows as the run says. The
+    // simulator samples the series at step 0, every `series_every` steps, and at
+    // the last step: 1 + ceil(steps / series_every) samples.
+    let mut stmt = conn
+        .prepare(&format!(
+            "SELECT j.key, j.status = 'done', r.key IS NOT NULL,
+                 r.n_fragments, (SELECT count(*) FROM {s}.fragments f WHERE f.key = j.key),
+                 r.n_broken, (SELECT count(*) FROM {s}.breaks b WHERE b.key = j.key),
+                 r.steps, json_extract(j.params_json, '$.series_every'),
+                 (SELECT count(*) FROM {s}.series x WHERE x.key = j.key)
+             FROM {s}.jobs j LEFT JOIN {s}.runs r ON r.key = j.key ORDER BY j.key"
+        ))
+        .map_err(sql)?;
+    let mut rows = stmt.query([]).map_err(sql)?;
+    while let Some(r) = rows.next().map_err(sql)? {
+        let key: String = r.get(0).map_err(sql)?;
+        let done: bool = r.get(1).map_err(sql)?;
+        let has_run: bool = r.get(2).map_err(sql)?;
+        let n = |i| r.get::<_, Option<i64>>(i).map_err(sql);
+        let (fragments, breaks, series) = (n(4)?, n(6)?, n(9)?);
+        if !done {
+            if has_run || fragments != Some(0) || breaks != Some(0) || series != Some(0) {
+                return Err(damaged(format!("job {key} has results but is not done")));
+            }
+            continue;
+        }
+        if !has_run {
+            return Err(damaged(format!("job {key} is done but has no results")));
+        }
+        let every = n(8)?.filter(|&e| e > 0);
+        let expected_series = match (n(7)?, every) {
+            (Some(steps), Some(every)) => Some(1 + (steps + every - 1) / every),
+            _ => None,
+        };
+        for (what, want, got) in [
+            ("fragments", n(3)?, fragments),
+            ("breaks", n(5)?, breaks),
+            ("series", expected_series, series),
+        ] {
+            if want != got {
+                let show = |x: Option<i64>| x.map_or("?".to_string(), |x| x.to_string());
+                return Err(damaged(format!(
+                    "job {key}: {} {what} rows, its run says {}",
+                    show(got),
+                    show(want)
+                )));
+            }
+        }
+    }
+    drop(rows);
+    drop(stmt);
+    for table in &RESULT_TABLES[1..] {
+        let orphan: Option<String> = conn
+            .query_row(
+                &format!(
+                    "SELECT key FROM {s}.{table} WHERE key NOT IN (SELECT key FROM {s}.runs)
+                     LIMIT 1"
+                ),
+                [],
+                |r| r.get(0),
+            )
+            .optional()
+            .map_err(sql)?;
+        if let Some(key) = orphan {
+            return Err(damaged(format!(
+                "{table} rows of job {key}, which has no run"
+            )));
+        }
+    }
+    Ok(())
+}
+
+/// Refuses a shard whose jobs present in the target have other parameters there, or
+/// whose jobs done on both sides have other results (`temp.merge_common`: the keys
+/// done on both sides).
+fn check_conflicts(tx: &Transaction, name: &str) -> Result<(), MergeError> {
+    let sql = |source| MergeError::Sqlite {
+        path: name.to_string(),
+        source,
+    };
+    let conflict =
+        |key: String, field: String, ours: String, theirs: String| MergeError::Conflict {
+            path: name.to_string(),
+            key,
+            field,
+            ours,
+            theirs,
+        };
+    // The first differing column of two joined rows `s` and `m`, or NULL.
+    let first_difference = |cols: &[String]| -> String {
+        let cases: Vec<String> = cols
+            .iter()
+            .map(|c| format!("CASE WHEN s.{c} IS NOT m.{c} THEN '{c}' END"))
+            .collect();
+        if cases.len() == 1 {
+            cases[0].clone()
+        } else {
+            format!("coalesce({})", cases.join(", "))
+        }
+    };
+    let value = |table: &str, key: &str, idx: Option<i64>, col: &str, schema: &str| {
+        let q = match idx {
+            Some(_) => format!("SELECT {col} FROM {schema}.{table} WHERE key = ?1 AND idx = ?2"),
+            None => format!("SELECT {col} FROM {schema}.{table} WHERE key = ?1"),
+        };
+        let shown = |r: &rusqlite::Row<'_>| Ok(show(r.get_ref(0)?));
+        match idx {
+            Some(i) => tx.query_row(&q, params![key, i], shown),
+            None => tx.query_row(&q, params![key], shown),
+        }
+        .optional()
+        .map(|v| v.unwrap_or_else(|| "missing".into()))
+    };
+
+    let job_cols: Vec<String> = JOB_PARAMS.iter().map(|c| c.to_string()).collect();
+    let found: Option<(String, String)> = tx
+        .query_row(
+            &format!(
+                "SELECT key, field FROM (SELECT s.key, {} AS field
+                     FROM {SHARD}.jobs s JOIN main.jobs m ON m.key = s.key)
+                 WHERE field IS NOT NULL ORDER BY key LIMIT 1",
+                first_difference(&job_cols)
+            ),
+            [],
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )
+        .optional()
+        .map_err(sql)?;
+    if let Some((key, col)) = found {
+        let ours = value("jobs", &key, None, &col, SHARD).map_err(sql)?;
+        let theirs = value("jobs", &key, None, &col, "main").map_err(sql)?;
+        return Err(conflict(key, format!("jobs.{col}"), ours, theirs));
+    }
+
+    for table in RESULT_TABLES {
+        let cols: Vec<String> = columns(tx, table)
+            .map_err(sql)?
+            .split(", ")
+            .filter(|c| *c != "key" && *c != "idx" && !RUN_TIMINGS.contains(c))
+            .map(String::from)
+            .collect();
+        let keyed = table != "runs";
+        let on = if keyed {
+            "m.key = s.key AND m.idx = s.idx"
+        } else {
+            "m.key = s.key"
+        };
+        let idx = if keyed { "s.idx" } else { "NULL" };
+        // Rows of the shard that differ from, or are missing in, the target.
+        let found: Option<(String, Option<i64>, String)> = tx
+            .query_row(
+                &format!(
+                    "SELECT key, idx, field FROM (
+                         SELECT s.key AS key, {idx} AS idx,
+                             CASE WHEN m.key IS NULL THEN '' ELSE {} END AS field
+                         FROM {SHARD}.{table} s LEFT JOIN main.{table} m ON {on}
+                         WHERE s.key IN (SELECT key FROM temp.merge_common))
+                     WHERE field IS NOT NULL ORDER BY key, idx LIMIT 1",
+                    first_difference(&cols)
+                ),
+                [],
+                |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?)),
+            )
+            .optional()
+            .map_err(sql)?;
+        if let Some((key, idx, col)) = found {
+            let at = idx.map_or(String::new(), |i| format!("[{i}]"));
+            if col.is_empty() {
+                return Err(conflict(
+                    key,
+                    format!("{table}{at}"),
+                    "present".into(),
+                    "missing".into(),
+                ));
+            }
+            let ours = value(table, &key, idx, &col, SHARD).map_err(sql)?;
+            let theirs = value(table, &key, idx, &col, "main").map_err(sql)?;
+            return Err(conflict(key, format!("{table}{at}.{col}"), ours, theirs));
+        }
+        if keyed {
+            // Rows the target has and the shard lacks.
+            let found: Option<(String, i64)> = tx
+                .query_row(
+                    &format!(
+                        "SELECT m.key, m.idx FROM main.{table} m
+                         WHERE m.key IN (SELECT key FROM temp.merge_common)
+                           AND NOT EXISTS (SELECT 1 FROM {SHARD}.{table} s
+                                           WHERE s.key = m.key AND s.idx = m.idx)
+                         ORDER BY m.key, m.idx LIMIT 1"
+                    ),
+                    [],
+                    |r| Ok((r.get(0)?, r.get(1)?)),
+                )
+                .optional()
+                .map_err(sql)?;
+            if let Some((key, i)) = found {
+                return Err(conflict(
+                    key,
+                    format!("{table}[{i}]"),
+                    "missing".into(),
+                    "present".into(),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A stored value as the user would write it.
+fn show(v: ValueRef<'_>) -> String {
+    match v {
+        ValueRef::Null => "NULL".into(),
+        ValueRef::Integer(i) => i.to_string(),
+        ValueRef::Real(x) => format!("{x:?}"),
+        ValueRef::Text(t) => format!("'{}'", String::from_utf8_lossy(t)),
+        ValueRef::Blob(b) => format!("<{} bytes>", b.len()),
+    }
+}
+
+/// The merge proper, inside the target's transaction, with the shard attached and
+/// checked on its own ([`check_contents`]).
+fn merge_in(tx: &Transaction, name: &str, target: &str) -> Result<ShardMerge, MergeError> {
+    let sql = |source| MergeError::Sqlite {
+        path: name.to_string(),
+        source,
+    };
+    let write = |source| MergeError::Target {
+        target: target.to_string(),
+        path: name.to_string(),
+        source,
+    };
+    // Refusals first: nothing is written for a shard that cannot be merged.
     let conflict: Option<String> = tx
         .query_row(
             &format!(
@@ -217,32 +610,22 @@ fn merge_in(tx: &Transaction, name: &str) -> Result<ShardMerge, MergeError> {
         });
     }
 
-    // The done jobs this shard brings: done there, not done here.
+    // The done jobs this shard brings (done there, not done here), and those done on
+    // both sides (whose results must agree).
     tx.execute_batch(&format!(
         "DROP TABLE IF EXISTS temp.merge_new;
          CREATE TEMP TABLE merge_new (key TEXT PRIMARY KEY) WITHOUT ROWID;
          INSERT INTO temp.merge_new (key)
              SELECT s.key FROM {SHARD}.jobs s LEFT JOIN main.jobs m ON m.key = s.key
-             WHERE s.status = 'done' AND (m.key IS NULL OR m.status != 'done');"
+             WHERE s.status = 'done' AND (m.key IS NULL OR m.status != 'done');
+         DROP TABLE IF EXISTS temp.merge_common;
+         CREATE TEMP TABLE merge_common (key TEXT PRIMARY KEY) WITHOUT ROWID;
+         INSERT INTO temp.merge_common (key)
+             SELECT s.key FROM {SHARD}.jobs s JOIN main.jobs m ON m.key = s.key
+             WHERE s.status = 'done' AND m.status = 'done';"
     ))
-    .map_err(sql)?;
-    let damaged: Option<String> = tx
-        .query_row(
-            &format!(
-                "SELECT n.key FROM temp.merge_new n
-                 WHERE NOT EXISTS (SELECT 1 FROM {SHARD}.runs r WHERE r.key = n.key) LIMIT 1"
-            ),
-            [],
-            |r| r.get(0),
-        )
-        .optional()
-        .map_err(sql)?;
-    if let Some(key) = damaged {
-        return Err(MergeError::Damaged {
-            path: name.to_string(),
-            key,
-        });
-    }
+    .map_err(write)?;
+    check_conflicts(tx, name)?;
 
     let count = |q: &str| -> Result<usize, MergeError> {
         tx.query_row(q, [], |r| r.get::<_, i64>(0))
@@ -267,7 +650,7 @@ fn merge_in(tx: &Transaction, name: &str) -> Result<ShardMerge, MergeError> {
             ),
             [],
         )
-        .map_err(sql)?;
+        .map_err(write)?;
     tx.execute(
         &format!(
             "UPDATE main.campaigns AS m SET description = s.description,
@@ -277,7 +660,7 @@ fn merge_in(tx: &Transaction, name: &str) -> Result<ShardMerge, MergeError> {
         ),
         [],
     )
-    .map_err(sql)?;
+    .map_err(write)?;
 
     // Jobs the target lacks and the shard has not finished: registered. A failed job
     // stays failed (with its error and where it ran); the claims of the shard's
@@ -302,7 +685,7 @@ fn merge_in(tx: &Transaction, name: &str) -> Result<ShardMerge, MergeError> {
             ),
             [],
         )
-        .map_err(sql)?;
+        .map_err(write)?;
 
     // Done jobs: the job row with its provenance, then its results.
     let assignments: Vec<String> = job_cols
@@ -319,14 +702,14 @@ fn merge_in(tx: &Transaction, name: &str) -> Result<ShardMerge, MergeError> {
         ),
         [],
     )
-    .map_err(sql)?;
+    .map_err(write)?;
     for table in RESULT_TABLES.iter().rev() {
         // Defensive: a job not done here has no results, but never leave two copies.
         tx.execute(
             &format!("DELETE FROM main.{table} WHERE key IN (SELECT key FROM temp.merge_new)"),
             [],
         )
-        .map_err(sql)?;
+        .map_err(write)?;
     }
     for table in RESULT_TABLES {
         let c = columns(tx, table).map_err(sql)?;
@@ -337,7 +720,7 @@ fn merge_in(tx: &Transaction, name: &str) -> Result<ShardMerge, MergeError> {
             ),
             [],
         )
-        .map_err(sql)?;
+        .map_err(write)?;
     }
 
     // Campaign membership: the union.
@@ -348,8 +731,9 @@ fn merge_in(tx: &Transaction, name: &str) -> Result<ShardMerge, MergeError> {
         ),
         [],
     )
-    .map_err(sql)?;
-    tx.execute("DROP TABLE temp.merge_new", []).map_err(sql)?;
+    .map_err(write)?;
+    tx.execute_batch("DROP TABLE temp.merge_new; DROP TABLE temp.merge_common;")
+        .map_err(write)?;
 
     Ok(ShardMerge {
         campaigns_added,
@@ -358,12 +742,6 @@ fn merge_in(tx: &Transaction, name: &str) -> Result<ShardMerge, MergeError> {
         skipped,
         registered,
     })
-}
-
-/// The shard's `user_version`.
-fn shard_schema_version(conn: &Connection) -> Result<usize, rusqlite::Error> {
-    let v: i64 = conn.query_row(&format!("PRAGMA {SHARD}.user_version"), [], |r| r.get(0))?;
-    Ok(v.max(0) as usize)
 }
 
 /// The columns of the target's `table`, comma separated, in schema order. Shard and
@@ -376,21 +754,9 @@ fn columns(tx: &Transaction, table: &str) -> Result<String, rusqlite::Error> {
     Ok(names.join(", "))
 }
 
-/// A `file:` URI opening the existing `path` without creating it (`%`, `?` and `#`
-/// escaped).
+/// A `file:` URI opening the existing `path` read-write without creating it.
 fn shard_uri(path: &Path) -> String {
-    let abs = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
-    let mut uri = String::from("file:");
-    for ch in abs.to_string_lossy().chars() {
-        match ch {
-            '%' => uri.push_str("%25"),
-            '?' => uri.push_str("%3f"),
-            '#' => uri.push_str("%23"),
-            c => uri.push(c),
-        }
-    }
-    uri.push_str("?mode=rw");
-    uri
+    format!("{}?mode=rw", super::db::file_uri(path))
 }
 
 /// Whether two paths name the same existing file.

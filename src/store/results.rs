@@ -200,7 +200,8 @@ pub(crate) fn fake_result(p: &crate::sim::Params) -> RunResult {
         plate_force_max: 3.0,
         t_plate_force_max: 1e-4,
         t_contact: 1e-5,
-        steps: 100,
+        // Five samples, as the simulator takes them: step 0, then every series_every.
+        steps: 4 * u64::from(p.series_every),
         dt: 1e-6,
         t_end: 1e-4,
         stop_reason: StopReason::Settled,

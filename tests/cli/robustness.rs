@@ -69,6 +69,115 @@ fn unprivileged(dir: &Path, args: &[&str]) -> std::process::Output {
 }
 
 #[test]
+fn merge_refuses_conflicting_results_and_writes_nothing() {
+    let d = Dir::new();
+    finished(&d, "a.sqlite");
+    let key = fast_key(&d.path("a.sqlite"));
+    for (sql, field) in [
+        (
+            "UPDATE runs SET m_max = 2 * m_max WHERE key = ?",
+            "runs.m_max",
+        ),
+        (
+            "UPDATE fragments SET mass = mass * 1.5 WHERE key = ? AND idx = 1",
+            "fragments[1].mass",
+        ),
+        (
+            "UPDATE series SET plate_force = plate_force + 1 WHERE key = ? AND idx = 3",
+            "series[3].plate_force",
+        ),
+    ] {
+        std::fs::copy(d.path("a.sqlite"), d.path("b.sqlite")).unwrap();
+        tamper(&d.path("b.sqlite"), &sql.replace('?', &format!("'{key}'")));
+        for (first, second) in [("a.sqlite", "b.sqlite"), ("b.sqlite", "a.sqlite")] {
+            let _ = std::fs::remove_file(d.path("t.sqlite"));
+            d.ok(&["merge", first, "--into", "t.sqlite"]);
+            let before = digest(&d.path("t.sqlite"));
+            let out = d.run(&["merge", second, "--into", "t.sqlite"]);
+            let e = stderr(&out);
+            assert_eq!(out.status.code(), Some(1), "{sql}: {e}");
+            assert!(
+                e.starts_with(&format!("error: {second}: job {key}: {field} is ")),
+                "{sql}: {e}"
+            );
+            assert_eq!(e.lines().count(), 1, "{e}");
+            assert_eq!(
+                before,
+                digest(&d.path("t.sqlite")),
+                "{sql}: nothing written"
+            );
+        }
+    }
+    // A job whose columns disagree with its parameters.
+    std::fs::copy(d.path("a.sqlite"), d.path("c.sqlite")).unwrap();
+    tamper(
+        &d.path("c.sqlite"),
+        &format!("UPDATE jobs SET v0 = 9999 WHERE key = '{key}'"),
+    );
+    let out = d.run(&["merge", "c.sqlite", "--into", "new.sqlite"]);
+    let e = stderr(&out);
+    assert_eq!(out.status.code(), Some(1), "{e}");
+    assert!(e.contains("c.sqlite: the shard is damaged"), "{e}");
+    assert!(
+        e.contains("jobs.v0 is 9999 but its params_json says 900"),
+        "{e}"
+    );
+    assert!(
+        !d.path("new.sqlite").exists(),
+        "no target made for a refused shard"
+    );
+}
+
+#[test]
+fn merge_refuses_a_damaged_shard() {
+    let d = Dir::new();
+    finished(&d, "a.sqlite");
+    let key = fast_key(&d.path("a.sqlite"));
+    // A page of an index that the merge never reads: only an integrity check sees it.
+    std::fs::copy(d.path("a.sqlite"), d.path("corrupt.sqlite")).unwrap();
+    let root = int(
+        &db(&d.path("corrupt.sqlite")),
+        "SELECT rootpage FROM sqlite_master WHERE name = 'jobs_point'",
+    );
+    overwrite_page(&d.path("corrupt.sqlite"), root);
+    // Rows missing, as from lost pages of a table.
+    std::fs::copy(d.path("a.sqlite"), d.path("short.sqlite")).unwrap();
+    tamper(
+        &d.path("short.sqlite"),
+        &format!("DELETE FROM series WHERE key = '{key}' AND idx IN (2, 3)"),
+    );
+    std::fs::copy(d.path("a.sqlite"), d.path("nobreaks.sqlite")).unwrap();
+    tamper(
+        &d.path("nobreaks.sqlite"),
+        &format!("DELETE FROM breaks WHERE key = '{key}'"),
+    );
+    d.ok(&["merge", "a.sqlite", "--into", "t.sqlite"]);
+    let before = digest(&d.path("t.sqlite"));
+    for (shard, want) in [
+        ("corrupt.sqlite", "integrity check: "),
+        ("short.sqlite", "series rows, its run says"),
+        ("nobreaks.sqlite", "0 breaks rows, its run says"),
+    ] {
+        for target in ["t.sqlite", "fresh.sqlite"] {
+            let out = d.run(&["merge", shard, "--into", target]);
+            let e = stderr(&out);
+            assert_eq!(out.status.code(), Some(1), "{shard}: {e}");
+            assert!(
+                e.starts_with(&format!("error: {shard}: the shard is damaged: ")),
+                "{e}"
+            );
+            assert!(e.contains(want), "{shard}: {e}");
+        }
+        assert_eq!(
+            before,
+            digest(&d.path("t.sqlite")),
+            "{shard}: nothing written"
+        );
+        assert!(!d.path("fresh.sqlite").exists(), "no target made");
+    }
+}
+
+#[test]
 fn a_refused_newer_database_is_not_changed_at_all() {
     let d = Dir::new();
     finished(&d, "n.sqlite");
@@ -150,6 +259,113 @@ fn processes_starting_at_once_on_a_new_database_all_succeed() {
         .filter(|n| n.starts_with('.'))
         .collect();
     assert!(leftovers.is_empty(), "temporary files left: {leftovers:?}");
+}
+
+#[test]
+fn read_only_folders_are_read_and_blamed_right() {
+    use std::os::unix::fs::PermissionsExt;
+    let mode = |p: &Path, m: u32| std::fs::set_permissions(p, std::fs::Permissions::from_mode(m));
+    let d = Dir::new();
+    mode(d.tmp.path(), 0o755).unwrap();
+    std::fs::create_dir(d.path("ro")).unwrap();
+    std::fs::create_dir(d.path("out")).unwrap();
+    mode(&d.path("out"), 0o777).unwrap();
+    d.write("t.toml", &tiny_spec("t", &[300.0, 900.0], 1));
+    d.ok(&["run", "t.toml", "--db", "ro/w.sqlite", "--jobs", "2"]);
+    d.ok(&["run", "t.toml", "--db", "out/s.sqlite", "--jobs", "2"]);
+    std::fs::copy(d.path("out/s.sqlite"), d.path("out/t.sqlite")).unwrap();
+    mode(&d.path("out/t.sqlite"), 0o644).unwrap();
+    mode(&d.path("ro"), 0o555).unwrap();
+    // The test is only worth something if the folder really is read-only to the command.
+    let probe = unprivileged(
+        d.tmp.path(),
+        &["merge", "out/s.sqlite", "--into", "ro/p.sqlite"],
+    );
+    assert!(
+        !probe.status.success(),
+        "the folder is writable: the test would prove nothing"
+    );
+    assert!(!d.path("ro/p.sqlite").exists());
+
+    for args in [
+        vec!["status", "--db", "ro/w.sqlite"],
+        vec!["status", "t", "--db", "ro/w.sqlite"],
+        vec![
+            "query",
+            "SELECT count(*) AS n FROM runs",
+            "--db",
+            "ro/w.sqlite",
+        ],
+        vec!["plan", "t.toml", "--db", "ro/w.sqlite"],
+        vec!["report", "t", "--db", "ro/w.sqlite", "--out", "out/rep"],
+    ] {
+        let out = unprivileged(d.tmp.path(), &args);
+        let e = stderr(&out);
+        assert!(out.status.success(), "{args:?}: {e}");
+        assert!(
+            e.contains("note: ro/w.sqlite: opened as immutable"),
+            "{args:?}: {e}"
+        );
+    }
+    assert!(d.path("out/rep/report.md").exists());
+    // A shard in a read-only folder merges.
+    let out = unprivileged(
+        d.tmp.path(),
+        &["merge", "ro/w.sqlite", "--into", "out/new.sqlite"],
+    );
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert_eq!(
+        int(&db(&d.path("out/new.sqlite")), "SELECT count(*) FROM runs"),
+        2
+    );
+    // Commands that write say that the database is read-only, naming it.
+    for (args, name) in [
+        (vec!["run", "t.toml", "--db", "ro/w.sqlite"], "ro/w.sqlite"),
+        (
+            vec!["merge", "out/s.sqlite", "--into", "ro/w.sqlite"],
+            "ro/w.sqlite",
+        ),
+        (
+            vec!["merge", "out/s.sqlite", "--into", "out/t.sqlite"],
+            "out/t.sqlite",
+        ),
+    ] {
+        let out = unprivileged(d.tmp.path(), &args);
+        let e = stderr(&out);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {e}");
+        assert!(
+            e.starts_with(&format!("error: {name}: read-only")),
+            "{args:?}: {e}"
+        );
+    }
+}
+
+#[test]
+fn bad_files_are_named_and_leave_nothing_behind() {
+    let d = Dir::new();
+    finished(&d, "good.sqlite");
+    d.write("bad.sqlite", &"not a database, just text\n".repeat(200));
+    for args in [
+        vec!["status", "--db", "bad.sqlite"],
+        vec!["query", "SELECT 1", "--db", "bad.sqlite"],
+        vec!["report", "t", "--db", "bad.sqlite", "--out", "rep"],
+        vec!["run", "t.toml", "--db", "bad.sqlite"],
+        vec!["merge", "good.sqlite", "--into", "bad.sqlite"],
+        vec!["merge", "bad.sqlite", "--into", "new.sqlite"],
+    ] {
+        let out = d.run(&args);
+        let e = stderr(&out);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {e}");
+        assert!(
+            e.contains("bad.sqlite: file is not a database"),
+            "{args:?}: {e}"
+        );
+    }
+    assert!(
+        !d.path("new.sqlite").exists(),
+        "a refused merge made a target"
+    );
+    assert!(!d.path("rep").exists());
 }
 
 #[test]

@@ -214,11 +214,9 @@ fn merged_rows_equal_a_local_run() {
     }
 }
 
-#[test]
-fn overlapping_shards_leave_one_copy_and_done_is_never_overwritten() {
-    let dir = tempfile::tempdir().unwrap();
-    let c = campaign(SPEC);
-    // Shard a ran partitions 1 and 2 of 3, shard b ran 2 and 3: partition 2 twice.
+/// Shards a (partitions 1 and 2 of 3) and b (2 and 3): partition 2 is in both.
+/// Returns their paths and the keys of partitions 2 and 3.
+fn overlapping(dir: &Path, c: &Campaign) -> (PathBuf, PathBuf, Vec<String>, Vec<String>) {
     let keys_of = |k: u32| -> Vec<String> {
         c.jobs
             .iter()
@@ -228,58 +226,151 @@ fn overlapping_shards_leave_one_copy_and_done_is_never_overwritten() {
     };
     let (p1, p2, p3) = (keys_of(1), keys_of(2), keys_of(3));
     assert!(!p1.is_empty() && !p2.is_empty() && !p3.is_empty());
-    let a = dir.path().join("a.sqlite");
-    let b = dir.path().join("b.sqlite");
+    let a = dir.join("a.sqlite");
+    let b = dir.join("b.sqlite");
     let mut sa = Store::open(&a).unwrap();
-    sa.register(&c).unwrap();
-    finish(&mut sa, &c, &[p1.clone(), p2.clone()].concat(), &worker(1));
-    drop(sa);
+    sa.register(c).unwrap();
+    finish(&mut sa, c, &[p1.clone(), p2.clone()].concat(), &worker(1));
     let mut sb = Store::open(&b).unwrap();
-    sb.register(&c).unwrap();
-    finish(&mut sb, &c, &[p2.clone(), p3.clone()].concat(), &worker(2));
-    // b's copy of partition 2 differs: the target must keep a's, the first merged.
+    sb.register(c).unwrap();
+    finish(&mut sb, c, &[p2.clone(), p3.clone()].concat(), &worker(2));
+    // Another machine, another speed: timings and provenance may differ.
     sb.conn
-        .execute("UPDATE runs SET n_broken = n_broken + 1000", [])
+        .execute(
+            "UPDATE runs SET wall_seconds = wall_seconds * 3,
+                 polygon_steps_per_second = polygon_steps_per_second / 3",
+            [],
+        )
         .unwrap();
-    drop(sb);
+    (a, b, p2, p3)
+}
 
+#[test]
+fn overlapping_shards_leave_one_copy_and_done_is_never_overwritten() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = campaign(SPEC);
+    let (a, b, p2, p3) = overlapping(dir.path(), &c);
     let mut target = Store::open(&dir.path().join("all.sqlite")).unwrap();
     let ma = target.merge_shard(&a).unwrap();
     let mb = target.merge_shard(&b).unwrap();
-    assert_eq!(ma.done_added, p1.len() + p2.len());
+    assert_eq!(ma.done_added, 12 - p3.len());
     assert_eq!(mb.done_added, p3.len());
     assert_eq!(mb.already_present, p2.len());
     let conn = target.conn();
     assert_eq!(int(conn, "SELECT count(*) FROM jobs"), 12);
     assert_eq!(int(conn, "SELECT count(*) FROM runs"), 12);
-    assert_eq!(
-        int(
-            conn,
-            "SELECT count(*) FROM (SELECT key FROM runs GROUP BY key HAVING count(*) > 1)"
-        ),
-        0
-    );
     // Fragments: exactly one set per job (fake results have 1 + seed % 3 of them).
     let want: i64 = c.jobs.iter().map(|j| 1 + (j.params.seed % 3) as i64).sum();
     assert_eq!(int(conn, "SELECT count(*) FROM fragments"), want);
     for key in &p2 {
-        let (host, broken): (String, i64) = conn
+        let (host, wall): (String, f64) = conn
             .query_row(
-                "SELECT j.host, r.n_broken FROM jobs j JOIN runs r ON r.key = j.key WHERE j.key = ?1",
+                "SELECT j.host, r.wall_seconds FROM jobs j JOIN runs r ON r.key = j.key
+                 WHERE j.key = ?1",
                 [key],
                 |r| Ok((r.get(0)?, r.get(1)?)),
             )
             .unwrap();
-        assert_eq!(host, "node1", "{key}");
-        assert!(broken < 1000, "{key}: overwritten by the second shard");
+        assert_eq!(host, "node1", "{key}: overwritten by the second shard");
+        assert_eq!(wall, 0.01, "{key}: a's timing kept");
     }
-    for key in &p3 {
-        let broken: i64 = conn
-            .query_row("SELECT n_broken FROM runs WHERE key = ?1", [key], |r| {
-                r.get(0)
-            })
-            .unwrap();
-        assert!(broken >= 1000, "{key}: b's own results");
+}
+
+#[test]
+fn conflicting_results_are_refused_naming_key_and_field() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = campaign(SPEC);
+    let (a, b, p2, _) = overlapping(dir.path(), &c);
+    let key = &p2[0];
+    let tampered = dir.path().join("tampered.sqlite");
+    for (sql, field) in [
+        (
+            "UPDATE runs SET m_max = 2 * m_max WHERE key = ?1",
+            "runs.m_max",
+        ),
+        (
+            "UPDATE runs SET stop_reason = 'max_time' WHERE key = ?1",
+            "runs.stop_reason",
+        ),
+        (
+            "UPDATE fragments SET mass = mass + 1 WHERE key = ?1 AND idx = 0",
+            "fragments[0].mass",
+        ),
+        (
+            "UPDATE series SET e_kinetic = 7 WHERE key = ?1 AND idx = 4",
+            "series[4].e_kinetic",
+        ),
+        (
+            "UPDATE breaks SET t = 1 WHERE key = ?1 AND idx = 0",
+            "breaks[0].t",
+        ),
+        (
+            "UPDATE runs SET n_fragments = n_fragments + 1 WHERE key = ?1;
+             INSERT INTO fragments SELECT key, idx + 100, mass, n_polygons, x, y, vx, vy
+                 FROM fragments WHERE key = ?1 AND idx = 0",
+            "runs.n_fragments",
+        ),
+    ] {
+        std::fs::copy(&b, &tampered).unwrap();
+        let t = Connection::open(&tampered).unwrap();
+        for stmt in sql.split(';') {
+            t.execute(stmt, [key]).unwrap();
+        }
+        drop(t);
+        // Either order: the second merge finds the conflict.
+        for (first, second) in [(&a, &tampered), (&tampered, &a)] {
+            let path = dir.path().join("all.sqlite");
+            let _ = std::fs::remove_file(&path);
+            let mut target = Store::open(&path).unwrap();
+            target.merge_shard(first).unwrap();
+            let before = digest(target.conn());
+            let e = target.merge_shard(second).unwrap_err().to_string();
+            let name = second.display().to_string();
+            assert!(
+                e.starts_with(&format!("{name}: job {key}: {field} is ")),
+                "{e}"
+            );
+            assert!(e.contains("nothing merged"), "{e}");
+            assert_eq!(digest(target.conn()), before, "{field}: nothing written");
+        }
+    }
+}
+
+#[test]
+fn damaged_shards_are_refused_before_anything_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = campaign(SPEC);
+    let good = dir.path().join("good.sqlite");
+    drop(shard_db(&good, &c, 0, 0));
+    Store::check_shard(&good).unwrap();
+    let key = c.jobs[0].key.clone();
+    let bad = dir.path().join("bad.sqlite");
+    for (sql, want) in [
+        ("UPDATE jobs SET v0 = 9999 WHERE key = ?1", "jobs.v0 is 9999 but its params_json says 100"),
+        (
+            "UPDATE jobs SET params_json = replace(params_json, '\"eps_th\":', '\"eps_th\":1') WHERE key = ?1",
+            "params_json hashes to another key",
+        ),
+        ("DELETE FROM series WHERE key = ?1 AND idx = 2", "4 series rows, its run says 5"),
+        ("DELETE FROM fragments WHERE key = ?1 AND idx = 0", "fragments rows, its run says"),
+        ("UPDATE runs SET n_broken = n_broken + 1 WHERE key = ?1", "breaks rows, its run says"),
+        ("DELETE FROM runs WHERE key = ?1", "is done but has no results"),
+        ("UPDATE jobs SET status = 'failed' WHERE key = ?1", "has results but is not done"),
+    ] {
+        std::fs::copy(&good, &bad).unwrap();
+        let t = Connection::open(&bad).unwrap();
+        t.pragma_update(None, "foreign_keys", "OFF").unwrap();
+        t.execute(sql, [&key]).unwrap();
+        drop(t);
+        let name = bad.display().to_string();
+        let e = Store::check_shard(&bad).unwrap_err().to_string();
+        assert!(e.starts_with(&format!("{name}: the shard is damaged: ")), "{e}");
+        assert!(e.contains(want), "{sql}: {e}");
+        let mut target = Store::open(&dir.path().join("all.sqlite")).unwrap();
+        let before = digest(target.conn());
+        let e2 = target.merge_shard(&bad).unwrap_err().to_string();
+        assert_eq!(e, e2);
+        assert_eq!(digest(target.conn()), before, "{sql}: nothing written");
     }
 }
 
