@@ -1,12 +1,22 @@
 //! `shatter query "SQL"`: runs one statement on a read-only connection
 //! (`SQLITE_OPEN_READ_ONLY` and `query_only`) and prints the rows as an aligned
-//! table, CSV or JSON. Also the table printer of `plan` and `status`.
+//! table, CSV or JSON, as they come. Only statements that read are run: one that
+//! would write (`VACUUM INTO`, ...) is refused when prepared, and an authorizer denies
+//! `ATTACH` and `DETACH`, so that SQLite never opens or creates another file. A
+//! progress handler stops the query at `--timeout` or at SIGINT/SIGTERM; `--max-rows`
+//! bounds the output. Also the table printer of `plan` and `status`.
 
 use std::io::Write;
 use std::path::PathBuf;
+use std::sync::atomic::Ordering;
+use std::sync::Arc;
+use std::time::{Duration, Instant};
 
 use anyhow::Context;
+use rusqlite::hooks::{AuthAction, AuthContext, Authorization};
 use rusqlite::types::ValueRef;
+
+use super::ExitError;
 
 /// Output formats of `query`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -31,7 +41,16 @@ pub struct Args {
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Table)]
     pub format: Format,
+    /// Stop the query after this many seconds (0: no limit).
+    #[arg(long, value_name = "SECONDS", default_value_t = 60.0)]
+    pub timeout: f64,
+    /// Print at most this many rows (then say that there were more).
+    #[arg(long, value_name = "N")]
+    pub max_rows: Option<u64>,
 }
+
+/// Rows a table buffers to size its columns; later rows reuse those widths.
+const TABLE_BLOCK: usize = 1000;
 
 /// One value of a result row.
 #[derive(Debug, Clone, PartialEq)]
@@ -128,50 +147,168 @@ pub(crate) fn collect_rows<P: rusqlite::Params>(
     Ok(out)
 }
 
+/// Column widths and alignment of an aligned table, from its header and first rows.
+struct Layout {
+    width: Vec<usize>,
+    right: Vec<bool>,
+}
+
+impl Layout {
+    fn new(header: &[String], rows: &[Vec<Cell>]) -> Layout {
+        let mut width: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
+        for r in rows {
+            for (w, c) in width.iter_mut().zip(r) {
+                *w = (*w).max(c.short().chars().count());
+            }
+        }
+        let right: Vec<bool> = (0..header.len())
+            .map(|i| {
+                rows.iter()
+                    .all(|r| matches!(r[i], Cell::Int(_) | Cell::Real(_) | Cell::Null))
+                    && !rows.is_empty()
+            })
+            .collect();
+        Layout { width, right }
+    }
+
+    fn line(&self, cells: &[String]) -> String {
+        let parts: Vec<String> = cells
+            .iter()
+            .enumerate()
+            .map(|(i, c)| {
+                if self.right[i] {
+                    format!("{c:>w$}", w = self.width[i])
+                } else {
+                    format!("{c:<w$}", w = self.width[i])
+                }
+            })
+            .collect();
+        parts.join("  ").trim_end().to_string()
+    }
+
+    fn head(&self, out: &mut impl Write, header: &[String]) -> std::io::Result<()> {
+        writeln!(out, "{}", self.line(header))?;
+        let rule: Vec<String> = self.width.iter().map(|&w| "-".repeat(w)).collect();
+        writeln!(out, "{}", rule.join("  "))
+    }
+
+    fn row(&self, out: &mut impl Write, row: &[Cell]) -> std::io::Result<()> {
+        let text: Vec<String> = row.iter().map(Cell::short).collect();
+        writeln!(out, "{}", self.line(&text))
+    }
+}
+
 /// Prints `rows` under `header` as aligned columns (numbers right-aligned).
 pub(crate) fn print_table(
     out: &mut impl Write,
     header: &[String],
     rows: &[Vec<Cell>],
 ) -> std::io::Result<()> {
-    let text: Vec<Vec<String>> = rows
-        .iter()
-        .map(|r| r.iter().map(Cell::short).collect())
-        .collect();
-    let mut width: Vec<usize> = header.iter().map(|h| h.chars().count()).collect();
-    for r in &text {
-        for (w, c) in width.iter_mut().zip(r) {
-            *w = (*w).max(c.chars().count());
-        }
-    }
-    let right: Vec<bool> = (0..header.len())
-        .map(|i| {
-            rows.iter()
-                .all(|r| matches!(r[i], Cell::Int(_) | Cell::Real(_) | Cell::Null))
-                && !rows.is_empty()
-        })
-        .collect();
-    let line = |cells: &[String]| -> String {
-        let parts: Vec<String> = cells
-            .iter()
-            .enumerate()
-            .map(|(i, c)| {
-                if right[i] {
-                    format!("{c:>w$}", w = width[i])
-                } else {
-                    format!("{c:<w$}", w = width[i])
-                }
-            })
-            .collect();
-        parts.join("  ").trim_end().to_string()
-    };
-    writeln!(out, "{}", line(header))?;
-    let rule: Vec<String> = width.iter().map(|&w| "-".repeat(w)).collect();
-    writeln!(out, "{}", rule.join("  "))?;
-    for r in &text {
-        writeln!(out, "{}", line(r))?;
+    let layout = Layout::new(header, rows);
+    layout.head(out, header)?;
+    for r in rows {
+        layout.row(out, r)?;
     }
     Ok(())
+}
+
+/// Writes rows in one format as they come.
+struct Sink<W: Write> {
+    out: W,
+    format: Format,
+    header: Vec<String>,
+    /// Table: the first rows, until the layout is fixed.
+    pending: Vec<Vec<Cell>>,
+    layout: Option<Layout>,
+    rows: u64,
+}
+
+impl<W: Write> Sink<W> {
+    fn new(out: W, format: Format, header: Vec<String>) -> std::io::Result<Sink<W>> {
+        let mut sink = Sink {
+            out,
+            format,
+            header,
+            pending: Vec::new(),
+            layout: None,
+            rows: 0,
+        };
+        match format {
+            Format::Csv => {
+                let h: Vec<String> = sink.header.iter().map(|h| csv_field(h)).collect();
+                writeln!(sink.out, "{}", h.join(","))?;
+            }
+            Format::Json => write!(sink.out, "[")?,
+            Format::Table => {}
+        }
+        Ok(sink)
+    }
+
+    fn row(&mut self, row: Vec<Cell>) -> std::io::Result<()> {
+        match self.format {
+            Format::Table => {
+                if let Some(layout) = &self.layout {
+                    layout.row(&mut self.out, &row)?;
+                } else {
+                    self.pending.push(row);
+                    if self.pending.len() >= TABLE_BLOCK {
+                        self.fix_layout()?;
+                    }
+                }
+            }
+            Format::Csv => {
+                let f: Vec<String> = row.iter().map(|c| csv_field(&c.full())).collect();
+                writeln!(self.out, "{}", f.join(","))?;
+            }
+            Format::Json => {
+                // Objects keep the column order.
+                let fields: Vec<String> = self
+                    .header
+                    .iter()
+                    .zip(&row)
+                    .map(|(h, c)| format!("{}:{}", serde_json::Value::from(h.as_str()), c.json()))
+                    .collect();
+                let sep = if self.rows == 0 { "" } else { ",\n " };
+                write!(self.out, "{sep}{{{}}}", fields.join(","))?;
+            }
+        }
+        self.rows += 1;
+        // Rows show up as they come, also through a pipe.
+        if self.layout.is_some() || self.format != Format::Table {
+            self.out.flush()?;
+        }
+        Ok(())
+    }
+
+    fn fix_layout(&mut self) -> std::io::Result<()> {
+        let layout = Layout::new(&self.header, &self.pending);
+        layout.head(&mut self.out, &self.header)?;
+        for r in self.pending.drain(..) {
+            layout.row(&mut self.out, &r)?;
+        }
+        self.layout = Some(layout);
+        self.out.flush()
+    }
+
+    /// Prints what is buffered; with `complete`, also the end (row count, `]`).
+    fn finish(&mut self, complete: bool) -> std::io::Result<()> {
+        if self.format == Format::Table && self.layout.is_none() {
+            self.fix_layout()?;
+        }
+        if complete {
+            match self.format {
+                Format::Table => writeln!(
+                    self.out,
+                    "({} row{})",
+                    self.rows,
+                    if self.rows == 1 { "" } else { "s" }
+                )?,
+                Format::Json => writeln!(self.out, "]")?,
+                Format::Csv => {}
+            }
+        }
+        self.out.flush()
+    }
 }
 
 fn csv_field(s: &str) -> String {
@@ -182,54 +319,125 @@ fn csv_field(s: &str) -> String {
     }
 }
 
+/// Why a query stopped early.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Stop {
+    Timeout,
+    Signal,
+}
+
 /// Runs `shatter query`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let db = args.db.display().to_string();
-    let store = super::open_read_only(&args.db)?;
-    let mut stmt = store
-        .conn()
-        .prepare(&args.sql)
-        .with_context(|| format!("{db}: invalid query"))?;
-    let header: Vec<String> = stmt.column_names().map(|s| s.to_string()).collect();
-    let rows = collect_rows(&mut stmt, []).with_context(|| format!("{db}: query failed"))?;
-    let mut out = std::io::stdout().lock();
-    match args.format {
-        Format::Table => {
-            print_table(&mut out, &header, &rows)?;
-            writeln!(
-                out,
-                "({} row{})",
-                rows.len(),
-                if rows.len() == 1 { "" } else { "s" }
-            )?;
+    if !(args.timeout >= 0.0 && args.timeout.is_finite()) {
+        anyhow::bail!(
+            "--timeout {}: must be a number of seconds >= 0",
+            args.timeout
+        );
+    }
+    let mut store = super::open_read_only(&args.db)?;
+    let signal = crate::runner::signals::install().context("installing the signal handlers")?;
+    let why: Arc<std::sync::Mutex<Option<Stop>>> = Arc::default();
+    let conn = store.conn_mut();
+    conn.authorizer(Some(|ctx: AuthContext<'_>| match ctx.action {
+        AuthAction::Attach { .. } | AuthAction::Detach { .. } => Authorization::Deny,
+        _ => Authorization::Allow,
+    }))?;
+    let deadline =
+        (args.timeout > 0.0).then(|| Instant::now() + Duration::from_secs_f64(args.timeout));
+    {
+        let (signal, why) = (Arc::clone(&signal), Arc::clone(&why));
+        conn.progress_handler(
+            10_000,
+            Some(move || {
+                let stop = if signal.load(Ordering::Relaxed) {
+                    Some(Stop::Signal)
+                } else if deadline.is_some_and(|d| Instant::now() >= d) {
+                    Some(Stop::Timeout)
+                } else {
+                    None
+                };
+                if stop.is_some() {
+                    *why.lock().unwrap_or_else(|e| e.into_inner()) = stop;
+                }
+                stop.is_some()
+            }),
+        )?;
+    }
+    let conn = store.conn();
+    let mut stmt = conn.prepare(&args.sql).map_err(|e| {
+        if e.to_string().contains("not authorized") {
+            anyhow::anyhow!(
+                "{db}: query: ATTACH and DETACH are not allowed: a query reads only {db}"
+            )
+        } else {
+            anyhow::Error::new(e).context(format!("{db}: invalid query"))
         }
-        Format::Csv => {
-            let h: Vec<String> = header.iter().map(|h| csv_field(h)).collect();
-            writeln!(out, "{}", h.join(","))?;
-            for r in &rows {
-                let f: Vec<String> = r.iter().map(|c| csv_field(&c.full())).collect();
-                writeln!(out, "{}", f.join(","))?;
+    })?;
+    if !stmt.readonly() {
+        anyhow::bail!(
+            "{db}: query: this statement would write (the database is opened read-only; \
+             only statements that read are run, e.g. SELECT, WITH, EXPLAIN)"
+        );
+    }
+    let header: Vec<String> = stmt.column_names().map(|s| s.to_string()).collect();
+    let n = header.len();
+    let mut sink = Sink::new(std::io::stdout().lock(), args.format, header)?;
+    let max = args.max_rows.unwrap_or(u64::MAX);
+    let mut more = false;
+    let result = (|| -> anyhow::Result<()> {
+        let mut rows = stmt.query([])?;
+        while let Some(row) = rows.next()? {
+            if sink.rows >= max {
+                more = true;
+                break;
+            }
+            let cells = (0..n)
+                .map(|i| row.get_ref(i).map(Cell::from_ref))
+                .collect::<Result<_, _>>()?;
+            sink.row(cells)?;
+            if signal.load(Ordering::Relaxed) {
+                *why.lock().unwrap_or_else(|e| e.into_inner()) = Some(Stop::Signal);
+                anyhow::bail!("interrupted");
             }
         }
-        Format::Json => {
-            // Objects keep the column order.
-            let objects: Vec<String> = rows
-                .iter()
-                .map(|r| {
-                    let fields: Vec<String> = header
-                        .iter()
-                        .zip(r)
-                        .map(|(h, c)| {
-                            format!("{}:{}", serde_json::Value::from(h.as_str()), c.json())
-                        })
-                        .collect();
-                    format!("{{{}}}", fields.join(","))
-                })
-                .collect();
-            writeln!(out, "[{}]", objects.join(",\n "))?;
+        Ok(())
+    })();
+    if let Err(e) = result {
+        if is_broken_pipe(&e) {
+            return Ok(()); // the reader went away (`| head`): nothing more to say
         }
+        let _ = sink.finish(false);
+        let printed = sink.rows;
+        let stop = *why.lock().unwrap_or_else(|e| e.into_inner());
+        return Err(match stop {
+            Some(Stop::Timeout) => anyhow::anyhow!(
+                "{db}: query stopped after {} s (--timeout); {printed} row(s) printed",
+                args.timeout
+            ),
+            Some(Stop::Signal) => ExitError {
+                code: super::EXIT_INTERRUPTED,
+                message: format!("{db}: query interrupted; {printed} row(s) printed"),
+            }
+            .into(),
+            None => e.context(format!("{db}: query failed")),
+        });
+    }
+    match sink.finish(true) {
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => return Ok(()),
+        r => r?,
+    }
+    if more {
+        eprintln!("note: stopped at --max-rows {max}; the query has more rows");
     }
     Ok(())
+}
+
+fn is_broken_pipe(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::BrokenPipe)
+    })
 }
 
 #[cfg(test)]

@@ -262,6 +262,120 @@ fn processes_starting_at_once_on_a_new_database_all_succeed() {
 }
 
 #[test]
+fn query_statements_that_would_create_files_are_refused() {
+    let d = Dir::new();
+    finished(&d, "q.sqlite");
+    for (sql, file) in [
+        ("VACUUM INTO 'vacuumed.db'", "vacuumed.db"),
+        ("ATTACH 'file:attached.db?mode=rwc' AS x", "attached.db"),
+        ("ATTACH 'plain.db' AS x", "plain.db"),
+    ] {
+        let out = d.run(&["query", sql, "--db", "q.sqlite"]);
+        let e = stderr(&out);
+        assert_eq!(out.status.code(), Some(1), "{sql}: {e}");
+        assert!(e.starts_with("error: q.sqlite: query: "), "{sql}: {e}");
+        assert!(!d.path(file).exists(), "{sql} created {file}");
+        assert!(
+            !d.path("file:attached.db?mode=rwc").exists(),
+            "{sql}: created a file named like the URI"
+        );
+    }
+}
+
+#[test]
+fn query_streams_rows_and_stops_at_limits_and_signals() {
+    let d = Dir::new();
+    finished(&d, "q.sqlite");
+    // Rows come as they are found: the first ones show up long before any end.
+    let mut child = bin()
+        .args([
+            "query",
+            &format!("{ENDLESS} SELECT x FROM c"),
+            "--db",
+            "q.sqlite",
+            "--format",
+            "csv",
+            "--timeout",
+            "30",
+        ])
+        .current_dir(d.tmp.path())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let (tx, rx) = std::sync::mpsc::channel();
+    let stdout = child.stdout.take().unwrap();
+    std::thread::spawn(move || {
+        let lines: Vec<String> = BufReader::new(stdout)
+            .lines()
+            .take(4)
+            .map(|l| l.unwrap_or_default())
+            .collect();
+        let _ = tx.send(lines);
+    });
+    let first = rx.recv_timeout(Duration::from_secs(10));
+    let _ = child.kill();
+    let _ = child.wait();
+    assert_eq!(
+        first.expect("no rows within 10 s: rows are not streamed"),
+        ["x", "1", "2", "3"]
+    );
+
+    // --timeout stops a query that produces nothing.
+    let started = Instant::now();
+    let count = format!("{ENDLESS} SELECT count(*) FROM c");
+    let out = d.run(&["query", &count, "--db", "q.sqlite", "--timeout", "1"]);
+    let e = stderr(&out);
+    assert_eq!(out.status.code(), Some(1), "{e}");
+    assert!(e.contains("stopped after 1 s (--timeout)"), "{e}");
+    assert!(started.elapsed() < Duration::from_secs(10));
+
+    // --max-rows ends the output properly and says there was more.
+    let out = d.run(&[
+        "query",
+        &format!("{ENDLESS} SELECT x FROM c"),
+        "--db",
+        "q.sqlite",
+        "--format",
+        "json",
+        "--max-rows",
+        "3",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v, serde_json::json!([{"x": 1}, {"x": 2}, {"x": 3}]));
+    assert!(stderr(&out).contains("--max-rows 3"), "{}", stderr(&out));
+
+    // SIGINT and SIGTERM stop it cleanly with exit code 130.
+    for sig in [libc::SIGINT, libc::SIGTERM] {
+        let child = bin()
+            .args(["query", &count, "--db", "q.sqlite", "--timeout", "0"])
+            .current_dir(d.tmp.path())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        std::thread::sleep(Duration::from_millis(500));
+        let sent = Instant::now();
+        // SAFETY: sending a signal to our own child.
+        unsafe { libc::kill(child.id() as libc::pid_t, sig) };
+        let out = child.wait_with_output().unwrap();
+        assert_eq!(
+            out.status.code(),
+            Some(130),
+            "signal {sig}: {}",
+            stderr(&out)
+        );
+        assert!(
+            stderr(&out).contains("query interrupted"),
+            "{}",
+            stderr(&out)
+        );
+        assert!(sent.elapsed() < Duration::from_secs(5));
+    }
+}
+
+#[test]
 fn read_only_folders_are_read_and_blamed_right() {
     use std::os::unix::fs::PermissionsExt;
     let mode = |p: &Path, m: u32| std::fs::set_permissions(p, std::fs::Permissions::from_mode(m));
