@@ -1,5 +1,8 @@
 //! Writing a whole report: load the campaign, run the fits, write `fits.json`, the
-//! CSV tables, the figures and `report.md` into one folder.
+//! CSV tables, the figures and `report.md` into one folder, and last [`MANIFEST`],
+//! the list of the files written. A new report into the same folder first removes
+//! the files that the manifest lists, and nothing else, so that no stale figure
+//! outlives a rerun and no file of the user's is touched.
 
 use std::path::{Path, PathBuf};
 
@@ -15,6 +18,13 @@ use super::tables::{
     critical_table, log_fit_table, missing_table, plate_timing_table, points_table, scaling_table,
     tau_table, vn_collapse_matched_table, vn_collapse_table,
 };
+
+/// The file, in a report's folder, that lists the files the report wrote.
+pub const MANIFEST: &str = "manifest.txt";
+
+/// The manifest's first line; the file names follow, one a line.
+const MANIFEST_HEAD: &str =
+    "# Written by `shatter report`: the files of this report. The next report into this folder removes these files, and only these, before writing its own.";
 
 /// What a written report holds.
 #[derive(Debug, Clone, PartialEq)]
@@ -52,6 +62,7 @@ pub fn write_report(
         source,
     })?;
     clear_previous(dir, name)?;
+    let mut written = vec!["fits.json".to_string()];
     let pretty = serde_json::to_string_pretty(&json).unwrap_or_else(|_| json.to_string());
     write_file(&dir.join("fits.json"), &(pretty + "\n"))?;
 
@@ -83,7 +94,9 @@ pub fn write_report(
         &plate_timing,
     ];
     for t in tables {
-        write_file(&dir.join(format!("{}.csv", t.name)), &t.to_csv())?;
+        let file = format!("{}.csv", t.name);
+        write_file(&dir.join(&file), &t.to_csv())?;
+        written.push(file);
     }
 
     let chosen = choose(&data, &fits);
@@ -118,6 +131,9 @@ pub fn write_report(
         db,
     });
     write_file(&dir.join("report.md"), &md)?;
+    written.push("report.md".into());
+    written.extend(set.made.iter().map(|f| f.file.clone()));
+    write_manifest(dir, &written)?;
     Ok(ReportSummary {
         dir: dir.to_path_buf(),
         runs: data.runs.len(),
@@ -129,29 +145,140 @@ pub fn write_report(
     })
 }
 
-/// Removes the SVG and CSV files of an earlier report of the same campaign in `dir`
-/// (recognised by its `fits.json`), so that no stale figure outlives a rerun. Other
-/// folders are left alone.
-fn clear_previous(dir: &Path, name: &str) -> Result<()> {
-    let io = |path: &Path| {
-        let path = path.display().to_string();
-        move |source| ReportError::Io { path, source }
-    };
-    let Ok(text) = std::fs::read_to_string(dir.join("fits.json")) else {
-        return Ok(());
-    };
-    let ours = serde_json::from_str::<serde_json::Value>(&text)
-        .ok()
-        .is_some_and(|v| v["campaign"].as_str() == Some(name));
-    if !ours {
-        return Ok(());
+/// Writes [`MANIFEST`] listing `files` (sorted, once each).
+fn write_manifest(dir: &Path, files: &[String]) -> Result<()> {
+    let mut names: Vec<&str> = files.iter().map(String::as_str).collect();
+    names.sort_unstable();
+    names.dedup();
+    let mut text = format!("{MANIFEST_HEAD}\n");
+    for name in names {
+        text.push_str(name);
+        text.push('\n');
     }
-    for entry in std::fs::read_dir(dir).map_err(io(dir))? {
-        let path = entry.map_err(io(dir))?.path();
-        let ext = path.extension().and_then(|e| e.to_str());
-        if path.is_file() && matches!(ext, Some("svg" | "csv")) {
-            std::fs::remove_file(&path).map_err(io(&path))?;
+    write_file(&dir.join(MANIFEST), &text)
+}
+
+/// The files an earlier report in `dir` wrote: those its [`MANIFEST`] lists. A report
+/// of this campaign from before manifests (a `fits.json` naming it, no manifest)
+/// counts as having written the CSV and SVG files its `report.md` names. Only plain
+/// file names in `dir` count (no paths, no hidden files).
+fn previous_files(dir: &Path, name: &str) -> Vec<PathBuf> {
+    let plain = |f: &str| {
+        !f.is_empty()
+            && !f.starts_with('.')
+            && !f.contains(['/', '\\'])
+            && Path::new(f).file_name().is_some_and(|n| n == f)
+    };
+    let listed: Vec<String> = if let Ok(text) = std::fs::read_to_string(dir.join(MANIFEST)) {
+        text.lines()
+            .filter(|l| !l.starts_with('#'))
+            .map(|l| l.trim().to_string())
+            .collect()
+    } else {
+        let Ok(fits) = std::fs::read_to_string(dir.join("fits.json")) else {
+            return Vec::new();
+        };
+        let ours = serde_json::from_str::<serde_json::Value>(&fits)
+            .ok()
+            .is_some_and(|v| v["campaign"].as_str() == Some(name));
+        let md = std::fs::read_to_string(dir.join("report.md")).unwrap_or_default();
+        if !ours {
+            return Vec::new();
+        }
+        md.split(|c: char| !(c.is_alphanumeric() || matches!(c, '_' | '-' | '.')))
+            .filter(|w| w.ends_with(".svg") || w.ends_with(".csv"))
+            .map(String::from)
+            .collect()
+    };
+    let mut out: Vec<PathBuf> = listed
+        .iter()
+        .filter(|f| plain(f))
+        .map(|f| dir.join(f))
+        .collect();
+    out.sort();
+    out.dedup();
+    out
+}
+
+/// Removes the files an earlier report wrote into `dir` ([`previous_files`]), so that
+/// no stale figure outlives a rerun. Nothing else in `dir` is touched.
+fn clear_previous(dir: &Path, name: &str) -> Result<()> {
+    for path in previous_files(dir, name) {
+        match std::fs::remove_file(&path) {
+            Ok(()) => {}
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+            Err(source) => {
+                return Err(ReportError::Io {
+                    path: path.display().to_string(),
+                    source,
+                })
+            }
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn only_the_files_of_the_manifest_are_removed() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        for f in [
+            "old.svg",
+            "points.csv",
+            "important.csv",
+            "mine.svg",
+            "notes.md",
+        ] {
+            std::fs::write(d.join(f), "x").unwrap();
+        }
+        let outside = tempfile::tempdir().unwrap();
+        std::fs::write(outside.path().join("victim.csv"), "x").unwrap();
+        let escape = format!("{}/victim.csv", outside.path().display());
+        write_manifest(
+            d,
+            &[
+                "old.svg".into(),
+                "points.csv".into(),
+                "gone.svg".into(),
+                "../victim.csv".into(),
+                escape,
+            ],
+        )
+        .unwrap();
+        clear_previous(d, "any").unwrap();
+        assert!(!d.join("old.svg").exists());
+        assert!(!d.join("points.csv").exists());
+        for f in ["important.csv", "mine.svg", "notes.md"] {
+            assert!(d.join(f).exists(), "{f} removed");
+        }
+        assert!(
+            outside.path().join("victim.csv").exists(),
+            "left the folder"
+        );
+    }
+
+    #[test]
+    fn a_report_without_manifest_loses_only_the_files_it_names() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        std::fs::write(d.join("fits.json"), r#"{"campaign": "c"}"#).unwrap();
+        std::fs::write(
+            d.join("report.md"),
+            "![m](masses_vs_vn_R10.svg)\nCSV: `points.csv`\n",
+        )
+        .unwrap();
+        for f in ["masses_vs_vn_R10.svg", "points.csv", "important.csv"] {
+            std::fs::write(d.join(f), "x").unwrap();
+        }
+        clear_previous(d, "other").unwrap();
+        assert!(d.join("points.csv").exists(), "another campaign's folder");
+        clear_previous(d, "c").unwrap();
+        assert!(!d.join("masses_vs_vn_R10.svg").exists());
+        assert!(!d.join("points.csv").exists());
+        assert!(d.join("important.csv").exists());
+    }
 }

@@ -262,6 +262,43 @@ fn processes_starting_at_once_on_a_new_database_all_succeed() {
 }
 
 #[test]
+fn a_second_report_leaves_the_users_files_alone() {
+    let d = Dir::new();
+    finished(&d, "r.sqlite");
+    std::fs::create_dir(d.path("rep")).unwrap();
+    d.ok(&["report", "t", "--db", "r.sqlite", "--out", "rep"]);
+    let rep = d.path("rep");
+    let manifest = std::fs::read_to_string(rep.join("manifest.txt")).unwrap();
+    assert!(manifest.lines().any(|l| l == "fits.json"), "{manifest}");
+    assert!(manifest.lines().any(|l| l == "points.csv"), "{manifest}");
+    for f in ["important.csv", "my-figure.svg", "query-export.csv"] {
+        std::fs::write(rep.join(f), "mine").unwrap();
+    }
+    // A file the first report wrote and the second will not: removed.
+    std::fs::write(rep.join("stale_R9.svg"), "old").unwrap();
+    std::fs::write(
+        rep.join("manifest.txt"),
+        format!("{manifest}stale_R9.svg\n"),
+    )
+    .unwrap();
+    let out = bin()
+        .args(["report", "t", "--db", "../r.sqlite", "--out", "."])
+        .current_dir(&rep)
+        .output()
+        .unwrap();
+    assert!(out.status.success(), "{}", stderr(&out));
+    for f in ["important.csv", "my-figure.svg", "query-export.csv"] {
+        assert_eq!(std::fs::read_to_string(rep.join(f)).unwrap(), "mine", "{f}");
+    }
+    assert!(!rep.join("stale_R9.svg").exists());
+    assert!(rep.join("points.csv").exists());
+    assert_eq!(
+        std::fs::read_to_string(rep.join("manifest.txt")).unwrap(),
+        manifest
+    );
+}
+
+#[test]
 fn query_statements_that_would_create_files_are_refused() {
     let d = Dir::new();
     finished(&d, "q.sqlite");
