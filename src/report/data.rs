@@ -659,7 +659,11 @@ pub(crate) mod testdb {
             let m2: f64 = rest.iter().map(|m| m * m).sum();
             let e0 = 0.5 * m_total * r.v0 * r.v0;
             conn.execute(
-                "INSERT INTO runs VALUES (?1, 1, 100, 200, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10,
+                "INSERT INTO runs (key, model_version, n_polygons, n_beams, n_broken, damage_ratio,
+                     n_fragments, m_total, m_max, m_2nd, moment_1, moment_2, m_avg, e0,
+                     e_kinetic_final, e_broken, plate_force_max, t_plate_force_max, t_contact,
+                     steps, dt, t_end, stop_reason, wall_seconds, polygon_steps_per_second)
+                 VALUES (?1, 1, 100, 200, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10,
                                           ?11, ?12, 0, ?13, 0.001, 0, 1000, 1e-6, 0.01,
                                           'left_plate', 0.1, 1e6)",
                 params![

@@ -336,6 +336,9 @@ fn migrate(conn: &mut Connection, path: &str) -> Result<(), StoreError> {
         path: path.to_string(),
         source,
     };
+    // Outside the transaction (a pragma that is a no-op inside one).
+    conn.pragma_update(None, "foreign_keys", "OFF")
+        .map_err(failed)?;
     let tx = conn
         .transaction_with_behavior(TransactionBehavior::Immediate)
         .map_err(failed)?;
@@ -569,6 +572,104 @@ mod tests {
         drop(s);
         // Opening again is a no-op.
         Store::open(&path).unwrap();
+    }
+
+    #[test]
+    fn migration_2_gives_runs_ids_and_keeps_the_rows_by_key() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("v1.sqlite");
+        {
+            let c = Connection::open(&path).unwrap();
+            c.execute_batch(MIGRATIONS[0]).unwrap();
+            c.pragma_update(None, "user_version", 1).unwrap();
+            for key in ["b", "a"] {
+                c.execute(
+                    "INSERT INTO jobs (key, model_version, radius, v0, theta, seed, vn,
+                         params_json, status, created_at)
+                     VALUES (?1, 1, 3, 100, 90, 1, 100, '{}', 'done', '')",
+                    [key],
+                )
+                .unwrap();
+                c.execute(
+                    "INSERT INTO runs VALUES (?1, 1, 10, 20, 1, 0.05, 2, 50, 40, 10, 1, 2, 2,
+                         5, 1, 0.5, 3, 1e-4, 1e-5, 100, 1e-6, 1e-4, 'settled', 0.1, 1e5)",
+                    [key],
+                )
+                .unwrap();
+                for i in 0..2 {
+                    c.execute(
+                        "INSERT INTO fragments VALUES (?1, ?2, ?3, 5, 0, 0, 1, -1)",
+                        rusqlite::params![key, i, 40.0 - 30.0 * f64::from(i)],
+                    )
+                    .unwrap();
+                    c.execute(
+                        "INSERT INTO series VALUES (?1, ?2, ?3, 1, 2, ?2)",
+                        rusqlite::params![key, i, 1e-5 * f64::from(i)],
+                    )
+                    .unwrap();
+                }
+                c.execute(
+                    "INSERT INTO breaks VALUES (?1, 0, 7, 1, 2, 1e-5, 10)",
+                    [key],
+                )
+                .unwrap();
+            }
+        }
+        let dump = |c: &Connection, sql: &str| -> Vec<String> {
+            let mut stmt = c.prepare(sql).unwrap();
+            let n = stmt.column_count();
+            stmt.query_map([], |r| {
+                Ok((0..n)
+                    .map(|i| format!("{:?}", r.get_ref(i).unwrap()))
+                    .collect::<Vec<_>>()
+                    .join("|"))
+            })
+            .unwrap()
+            .collect::<Result<_, _>>()
+            .unwrap()
+        };
+        let by_key = [
+            "SELECT * FROM fragments ORDER BY key, idx",
+            "SELECT * FROM series ORDER BY key, idx",
+            "SELECT * FROM breaks ORDER BY key, idx",
+        ];
+        let before: Vec<Vec<String>> = {
+            let c = Connection::open(&path).unwrap();
+            by_key.iter().map(|q| dump(&c, q)).collect()
+        };
+        let s = Store::open(&path).unwrap();
+        assert_eq!(schema_version(&s.conn).unwrap(), *SCHEMA_VERSION);
+        let after: Vec<Vec<String>> = by_key.iter().map(|q| dump(&s.conn, q)).collect();
+        assert_eq!(before, after, "the views show the rows as before");
+        assert_eq!(
+            dump(&s.conn, "SELECT run_id, key FROM runs ORDER BY run_id"),
+            ["Integer(1)|Text([97])", "Integer(2)|Text([98])"]
+        );
+        assert_eq!(
+            dump(
+                &s.conn,
+                "SELECT run_id, count(*) FROM fragment_rows GROUP BY run_id ORDER BY run_id"
+            ),
+            ["Integer(1)|Integer(2)", "Integer(2)|Integer(2)"]
+        );
+        // No child table repeats the key.
+        for t in ["fragment_rows", "series_rows", "break_rows"] {
+            let cols = dump(
+                &s.conn,
+                &format!("SELECT name FROM pragma_table_info('{t}')"),
+            );
+            assert!(
+                cols.iter()
+                    .any(|c| c == "Text([114, 117, 110, 95, 105, 100])"),
+                "{t}: {cols:?}"
+            );
+            assert!(
+                !cols.iter().any(|c| c == "Text([107, 101, 121])"),
+                "{t}: {cols:?}"
+            );
+        }
+        let fk: Vec<String> = dump(&s.conn, "PRAGMA foreign_key_check");
+        assert!(fk.is_empty(), "{fk:?}");
     }
 
     #[test]

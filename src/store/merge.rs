@@ -9,8 +9,9 @@
 //!
 //! The rules, per job key:
 //! - done in the shard, not done in the target: the job row (with its provenance:
-//!   host, pid, code version, timestamps, wall time) and its `runs`, `fragments`,
-//!   `series` and `breaks` rows are copied;
+//!   host, pid, code version, timestamps, wall time) and its `runs`, `fragment_rows`,
+//!   `series_rows` and `break_rows` are copied; the run gets a new `run_id` in the
+//!   target, and its rows are mapped to it by job key;
 //! - done in both: nothing changes (a done job is never overwritten);
 //! - pending, running or failed in the shard: the job is registered only if the
 //!   target lacks it (`failed` stays failed with its error, the others become
@@ -44,6 +45,9 @@ const SHARD: &str = "shard";
 
 /// Tables copied for each newly merged done job, parents first.
 const RESULT_TABLES: [&str; 4] = ["runs", "fragments", "series", "breaks"];
+
+/// The tables of a run's rows, which refer to it by `run_id`.
+const CHILD_TABLES: [&str; 3] = ["fragment_rows", "series_rows", "break_rows"];
 
 /// Columns of `runs` that two runs of the same job may differ in (timings).
 const RUN_TIMINGS: [&str; 2] = ["wall_seconds", "polygon_steps_per_second"];
@@ -411,21 +415,21 @@ fn check_contents(conn: &Connection, s: &str, name: &str) -> Result<(), MergeErr
     }
     drop(rows);
     drop(stmt);
-    for table in &RESULT_TABLES[1..] {
-        let orphan: Option<String> = conn
+    for table in CHILD_TABLES {
+        let orphan: Option<i64> = conn
             .query_row(
                 &format!(
-                    "SELECT key FROM {s}.{table} WHERE key NOT IN (SELECT key FROM {s}.runs)
-                     LIMIT 1"
+                    "SELECT run_id FROM {s}.{table}
+                     WHERE run_id NOT IN (SELECT run_id FROM {s}.runs) LIMIT 1"
                 ),
                 [],
                 |r| r.get(0),
             )
             .optional()
             .map_err(sql)?;
-        if let Some(key) = orphan {
+        if let Some(id) = orphan {
             return Err(damaged(format!(
-                "{table} rows of job {key}, which has no run"
+                "{table} rows of run_id {id}, which has no run"
             )));
         }
     }
@@ -498,7 +502,7 @@ fn check_conflicts(tx: &Transaction, name: &str) -> Result<(), MergeError> {
         let cols: Vec<String> = columns(tx, table)
             .map_err(sql)?
             .split(", ")
-            .filter(|c| *c != "key" && *c != "idx" && !RUN_TIMINGS.contains(c))
+            .filter(|c| !matches!(*c, "key" | "idx" | "run_id") && !RUN_TIMINGS.contains(c))
             .map(String::from)
             .collect();
         let keyed = table != "runs";
@@ -703,20 +707,49 @@ fn merge_in(tx: &Transaction, name: &str, target: &str) -> Result<ShardMerge, Me
         [],
     )
     .map_err(write)?;
-    for table in RESULT_TABLES.iter().rev() {
-        // Defensive: a job not done here has no results, but never leave two copies.
+    // Defensive: a job not done here has no results, but never leave two copies.
+    for table in CHILD_TABLES {
         tx.execute(
-            &format!("DELETE FROM main.{table} WHERE key IN (SELECT key FROM temp.merge_new)"),
+            &format!(
+                "DELETE FROM main.{table} WHERE run_id IN (SELECT run_id FROM main.runs
+                     WHERE key IN (SELECT key FROM temp.merge_new))"
+            ),
             [],
         )
         .map_err(write)?;
     }
-    for table in RESULT_TABLES {
-        let c = columns(tx, table).map_err(sql)?;
+    tx.execute(
+        "DELETE FROM main.runs WHERE key IN (SELECT key FROM temp.merge_new)",
+        [],
+    )
+    .map_err(write)?;
+    // Runs get new ids here; their rows follow them by key.
+    let c = run_columns(tx).map_err(sql)?;
+    tx.execute(
+        &format!(
+            "INSERT INTO main.runs ({c}) SELECT {c} FROM {SHARD}.runs
+             WHERE key IN (SELECT key FROM temp.merge_new) ORDER BY key"
+        ),
+        [],
+    )
+    .map_err(write)?;
+    for table in CHILD_TABLES {
+        let cols: Vec<String> = columns(tx, table)
+            .map_err(sql)?
+            .split(", ")
+            .filter(|c| *c != "run_id")
+            .map(String::from)
+            .collect();
+        let into = cols.join(", ");
+        let from: Vec<String> = cols.iter().map(|c| format!("s.{c}")).collect();
         tx.execute(
             &format!(
-                "INSERT INTO main.{table} ({c}) SELECT {c} FROM {SHARD}.{table}
-                 WHERE key IN (SELECT key FROM temp.merge_new)"
+                "INSERT INTO main.{table} (run_id, {into})
+                 SELECT m.run_id, {} FROM {SHARD}.{table} s
+                 JOIN {SHARD}.runs sr ON sr.run_id = s.run_id
+                 JOIN main.runs m ON m.key = sr.key
+                 WHERE sr.key IN (SELECT key FROM temp.merge_new)",
+                from.join(", ")
             ),
             [],
         )
@@ -742,6 +775,15 @@ fn merge_in(tx: &Transaction, name: &str, target: &str) -> Result<ShardMerge, Me
         skipped,
         registered,
     })
+}
+
+/// The columns of `runs` but `run_id` (ids are per database), comma separated.
+fn run_columns(tx: &Transaction) -> Result<String, rusqlite::Error> {
+    Ok(columns(tx, "runs")?
+        .split(", ")
+        .filter(|c| *c != "run_id")
+        .collect::<Vec<_>>()
+        .join(", "))
 }
 
 /// The columns of the target's `table`, comma separated, in schema order. Shard and

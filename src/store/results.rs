@@ -1,5 +1,6 @@
-//! Writing a job's outcome: its `runs` row, `fragments`, `series` and `breaks`, and its
-//! `done` status, all in one transaction; or its `failed` status and message. Both
+//! Writing a job's outcome: its `runs` row, its `fragment_rows`, `series_rows` and
+//! `break_rows` (referring to the run by its `run_id`), and its `done` status, all in
+//! one transaction; or its `failed` status and message. Both
 //! only take effect while the job is still claimed by the writing process, so a job
 //! that was reclaimed meanwhile is never written twice.
 
@@ -126,13 +127,14 @@ fn insert_result(tx: &Transaction, key: &str, r: &RunResult) -> Result<(), Store
         r.wall_seconds,
         r.polygon_steps_per_second,
     ])?;
+    let run_id = tx.last_insert_rowid();
     let mut frag = tx.prepare_cached(
-        "INSERT INTO fragments (key, idx, mass, n_polygons, x, y, vx, vy)
+        "INSERT INTO fragment_rows (run_id, idx, mass, n_polygons, x, y, vx, vy)
          VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8)",
     )?;
     for (i, f) in r.fragments.iter().enumerate() {
         frag.execute(params![
-            key,
+            run_id,
             i as i64,
             f.mass,
             f.n_polygons,
@@ -143,12 +145,12 @@ fn insert_result(tx: &Transaction, key: &str, r: &RunResult) -> Result<(), Store
         ])?;
     }
     let mut sample = tx.prepare_cached(
-        "INSERT INTO series (key, idx, t, plate_force, e_kinetic, n_broken)
+        "INSERT INTO series_rows (run_id, idx, t, plate_force, e_kinetic, n_broken)
          VALUES (?1, ?2, ?3, ?4, ?5, ?6)",
     )?;
     for (i, s) in r.series.iter().enumerate() {
         sample.execute(params![
-            key,
+            run_id,
             i as i64,
             s.t,
             s.plate_force,
@@ -157,10 +159,19 @@ fn insert_result(tx: &Transaction, key: &str, r: &RunResult) -> Result<(), Store
         ])?;
     }
     let mut brk = tx.prepare_cached(
-        "INSERT INTO breaks (key, idx, beam, i, j, t, step) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
+        "INSERT INTO break_rows (run_id, idx, beam, i, j, t, step)
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7)",
     )?;
     for (i, b) in r.breaks.iter().enumerate() {
-        brk.execute(params![key, i as i64, b.beam, b.i, b.j, b.t, b.step as i64])?;
+        brk.execute(params![
+            run_id,
+            i as i64,
+            b.beam,
+            b.i,
+            b.j,
+            b.t,
+            b.step as i64
+        ])?;
     }
     Ok(())
 }

@@ -16,7 +16,8 @@ fn query_is_read_only_and_formats() {
     let before = digest(&d.path("q.sqlite"));
     for sql in [
         "DELETE FROM runs",
-        "DROP TABLE fragments",
+        "DROP TABLE fragment_rows",
+        "DELETE FROM fragments",
         "INSERT INTO campaigns (name, spec_file, spec_json, model_json, created_at, updated_at) VALUES ('x', '', '', '', '', '')",
         "UPDATE jobs SET status = 'pending'",
         "PRAGMA user_version = 7",

@@ -192,6 +192,8 @@ fn merged_rows_equal_a_local_run() {
         let cols = match table {
             "jobs" => "key, model_version, radius, v0, theta, seed, vn, params_json, status, attempts, error, wall_seconds",
             "campaigns" => "name, description, spec_file, spec_json, model_json",
+            // run_id is per database: a local run numbers in finishing order.
+            "runs" => "key, n_polygons, n_fragments, m_max, steps, wall_seconds",
             _ => "*",
         };
         let q = format!("SELECT {cols} FROM {table} ORDER BY {order}");
