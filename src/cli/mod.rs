@@ -8,6 +8,7 @@ use clap::{Parser, Subcommand};
 
 use crate::store::Store;
 
+mod export;
 mod merge;
 mod plan;
 mod query;
@@ -46,6 +47,8 @@ enum Command {
     Report(report::Args),
     /// Fold shard databases into one, by job key (idempotent).
     Merge(merge::Args),
+    /// Write one campaign's jobs and results into a new compact database file.
+    Export(export::Args),
     /// Write (and optionally submit) a Slurm job array for a campaign.
     Slurm(slurm::Args),
 }
@@ -72,6 +75,7 @@ pub fn main() -> ExitCode {
         Command::Query(a) => query::run(a),
         Command::Report(a) => report::run(a),
         Command::Merge(a) => merge::run(a),
+        Command::Export(a) => export::run(a),
         Command::Slurm(a) => slurm::run(a),
     };
     match result {

@@ -96,6 +96,9 @@ pub enum StoreError {
     /// A read-only open of a file that does not exist.
     #[error("{0}: no such database (`shatter run SPEC` creates it)")]
     Missing(String),
+    /// A file that a command would create exists already.
+    #[error("{0}: exists already; refusing to overwrite it")]
+    Exists(String),
     /// A campaign name reused with a different model.
     #[error("campaign `{name}` already exists in {path} with a different model ({detail}); give this spec a new name")]
     CampaignConflict {

@@ -1,8 +1,10 @@
 //! The SQLite result store: opening with the pragmas and migrations ([`db`]),
-//! registering campaigns and claiming jobs ([`jobs`]), writing results ([`results`]).
+//! registering campaigns and claiming jobs ([`jobs`]), writing results ([`results`]),
+//! merging shards ([`merge`]) and exporting a campaign into a compact file ([`export`]).
 //! The schema is the SQL interface users query (`migrations/`, DESIGN.md "Store").
 
 pub mod db;
+pub mod export;
 pub mod jobs;
 pub mod merge;
 pub mod results;

@@ -4,6 +4,7 @@
 mod bad_input;
 mod concurrency;
 mod determinism;
+mod export;
 mod extend;
 mod query;
 mod resume;
