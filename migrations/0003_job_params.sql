@@ -1,4 +1,4 @@
--- Schema 2: every model parameter of every job as a column, so that SQL can filter and
+-- Schema 3: every model parameter of every job as a column, so that SQL can filter and
 -- group by them without json_extract, e.g.
 --   SELECT p.weibull_k, avg(r.m_max / r.m_total) FROM campaign_points r
 --   JOIN job_params p USING (key) WHERE r.campaign = 'sensitivity-weibull' GROUP BY 1;

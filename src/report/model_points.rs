@@ -11,7 +11,7 @@ use std::path::Path;
 
 use serde_json::{json, Value};
 
-use super::build::{write_single, ReportSummary};
+use super::build::{clear_previous, write_manifest, write_single, ReportSummary};
 use super::data::{load_model_points, CampaignData, ModelPoint, PointStats, Stat};
 use super::error::{write_file, ReportError, Result};
 use super::figures::{crack_file_name, fmt_short, nearest_critical_run, tag, theta_label};
@@ -277,6 +277,11 @@ pub fn write_model_report(
     swept: &[String],
 ) -> Result<ReportSummary> {
     let points = load_model_points(conn, name, swept)?;
+    std::fs::create_dir_all(dir).map_err(|source| ReportError::Io {
+        path: dir.display().to_string(),
+        source,
+    })?;
+    clear_previous(dir, name)?;
     let mut done = Vec::new();
     let mut skipped = Vec::new();
     let mut total = ReportSummary {
@@ -462,6 +467,11 @@ pub fn write_model_report(
         let _ = writeln!(md, "![{title}]({file})\n");
     }
     write_file(&dir.join("report.md"), &md)?;
+    let mut written: Vec<String> = ["report.md", "fits.json", "model_points.csv"]
+        .map(String::from)
+        .to_vec();
+    written.extend(figures.into_iter().map(|(file, _)| file));
+    write_manifest(dir, &written)?;
     Ok(total)
 }
 

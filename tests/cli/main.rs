@@ -4,9 +4,11 @@
 mod bad_input;
 mod concurrency;
 mod determinism;
+mod export;
 mod extend;
 mod query;
 mod resume;
+mod robustness;
 mod schema;
 mod shell;
 mod signals;
