@@ -87,6 +87,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     }
     let opts = RunOptions {
         snapshots: args.snapshots.clone(),
+        ..RunOptions::default()
     };
     let result = sim::simulate(&params, &opts)?;
     if let Some(path) = &args.picture {

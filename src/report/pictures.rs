@@ -241,7 +241,7 @@ mod tests {
             x: d.polygons.iter().map(|p| p.center.x).collect(),
             y: d.polygons.iter().map(|p| p.center.y).collect(),
             psi: vec![0.0; n],
-            broken: vec![],
+            ..Snapshot::default()
         };
         let svg = snapshot(&d, &s);
         assert_eq!(svg.matches('Z').count(), n);

@@ -1,7 +1,8 @@
 //! The simulator: a 2D disc of Voronoi polygons bonded by breakable beams, hitting a
 //! frictionless plate (docs/MODEL.md). Pure computation: no I/O, no database, no printing.
 //!
-//! Entry points: [`simulate`] runs one impact and returns its observables;
+//! Entry points: [`simulate`] runs one impact and returns its observables
+//! ([`simulate_frames`] also hands frames of the run to a hook as it goes);
 //! [`Disc::build`] makes the initial geometry alone (for pictures).
 
 mod beam;
@@ -26,7 +27,7 @@ pub use fragments::label_fragments;
 pub use observe::{Break, Fragment, RunOptions, RunResult, Sample, Snapshot, StopReason};
 pub use params::{Integrator, Params, IMPACT_KEYS, MODEL_VERSION};
 pub use strength::{beam_thresholds, weibull_cdf, Threshold};
-pub use world::{simulate, stable_dt, Energies, World};
+pub use world::{simulate, simulate_frames, stable_dt, Energies, FrameHook, World};
 
 /// 2D vector of f64 (cm, cm/s, dyn, ...).
 pub type Vec2 = nalgebra::Vector2<f64>;

@@ -73,18 +73,27 @@ pub struct Break {
     pub step: u64,
 }
 
-/// Positions of every polygon at one chosen time (for pictures of the deformed disc).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+/// The state of every polygon at one time: for pictures of the deformed disc and for
+/// the frames of a time series (ParaView, OVITO).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct Snapshot {
     /// Time, s.
     pub t: f64,
+    /// Steps done by then.
+    pub step: u64,
     /// Centre of mass of each polygon, cm.
     pub x: Vec<f64>,
     /// Centre of mass of each polygon, cm.
     pub y: Vec<f64>,
     /// Rotation of each polygon since the start, rad.
     pub psi: Vec<f64>,
-    /// Beams broken by then (indices).
+    /// Velocity of each polygon's centre of mass, cm/s.
+    pub vx: Vec<f64>,
+    /// Velocity of each polygon's centre of mass, cm/s.
+    pub vy: Vec<f64>,
+    /// Angular velocity of each polygon, rad/s (counter-clockwise positive).
+    pub omega: Vec<f64>,
+    /// Beams broken by then (indices, in the order they broke).
     pub broken: Vec<u32>,
 }
 
@@ -93,6 +102,10 @@ pub struct Snapshot {
 pub struct RunOptions {
     /// Times, s, at which to record a [`Snapshot`].
     pub snapshots: Vec<f64>,
+    /// Steps between two frames handed to the frame hook of
+    /// [`simulate_frames`](super::simulate_frames); 0 = no frames. Frames come at
+    /// step 0, at every multiple of this and at the last step.
+    pub frame_every: u64,
 }
 
 /// Everything one run produced.

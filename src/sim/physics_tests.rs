@@ -288,3 +288,56 @@ fn disorder_keeps_the_lattice_and_changes_the_breaking() {
         (r5.n_broken, r5.m_max.to_bits())
     );
 }
+
+/// The frame hook sees step 0, every `frame_every` steps and the last step, with the
+/// state of that step, and changes no bit of the results.
+#[test]
+fn frames_come_on_schedule_and_change_nothing() {
+    let p = Params {
+        radius: 4.0,
+        v0: 800.0,
+        seed: 3,
+        ..Params::default()
+    };
+    let plain = simulate(&p, &RunOptions::default()).unwrap();
+    let opts = RunOptions {
+        frame_every: 37,
+        ..RunOptions::default()
+    };
+    let mut seen: Vec<(u64, f64, usize, usize, f64)> = Vec::new();
+    let framed = simulate_frames(&p, &opts, &mut |s, breaks| {
+        assert_eq!(s.broken.len(), breaks.len());
+        assert!(breaks.iter().zip(&s.broken).all(|(b, &k)| b.beam == k));
+        assert!(breaks.iter().all(|b| b.step <= s.step));
+        let n = s.x.len();
+        assert!([&s.y, &s.psi, &s.vx, &s.vy, &s.omega]
+            .iter()
+            .all(|v| v.len() == n));
+        let px: f64 = s.vx.iter().sum();
+        seen.push((s.step, s.t, n, breaks.len(), px));
+    })
+    .unwrap();
+    let strip = |r: &RunResult| {
+        let mut v = serde_json::to_value(r).unwrap();
+        let m = v.as_object_mut().unwrap();
+        m.remove("wall_seconds");
+        m.remove("polygon_steps_per_second");
+        v.to_string()
+    };
+    assert_eq!(strip(&plain), strip(&framed), "frames change no result");
+    assert_eq!(plain.polygon_fragment, framed.polygon_fragment);
+    let steps: Vec<u64> = seen.iter().map(|f| f.0).collect();
+    let mut want: Vec<u64> = (0..=plain.steps).step_by(37).collect();
+    if plain.steps % 37 != 0 {
+        want.push(plain.steps);
+    }
+    assert_eq!(steps, want);
+    assert!(seen.iter().all(|f| f.2 == plain.n_polygons as usize));
+    assert_eq!(seen.first().unwrap().1, 0.0);
+    assert_eq!(seen.last().unwrap().1, plain.t_end);
+    assert_eq!(seen.last().unwrap().3, plain.n_broken as usize);
+    // The first frame: every polygon moves at v0 straight down.
+    let first = seen.first().unwrap();
+    assert!(first.4.abs() < 1e-9 * 800.0 * first.2 as f64, "{}", first.4);
+    assert!(plain.n_broken > 0, "a run that breaks");
+}

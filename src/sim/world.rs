@@ -646,21 +646,58 @@ impl World {
     }
 
     fn snapshot(&self) -> Snapshot {
-        Snapshot {
-            t: self.t,
-            x: self.pos.iter().map(|p| p.x).collect(),
-            y: self.pos.iter().map(|p| p.y).collect(),
-            psi: self.psi.clone(),
-            broken: self.breaks.iter().map(|b| b.beam).collect(),
-        }
+        let mut s = Snapshot::default();
+        self.fill_snapshot(&mut s);
+        s
+    }
+
+    /// Writes the current state into `s`, reusing its buffers (no allocation once
+    /// they are large enough). Reads the state only.
+    pub fn fill_snapshot(&self, s: &mut Snapshot) {
+        s.t = self.t;
+        s.step = self.step;
+        let fill = |v: &mut Vec<f64>, it: &mut dyn Iterator<Item = f64>| {
+            v.clear();
+            v.extend(it);
+        };
+        fill(&mut s.x, &mut self.pos.iter().map(|p| p.x));
+        fill(&mut s.y, &mut self.pos.iter().map(|p| p.y));
+        fill(&mut s.psi, &mut self.psi.iter().copied());
+        fill(&mut s.vx, &mut self.rec.iter().map(|r| r.v.x));
+        fill(&mut s.vy, &mut self.rec.iter().map(|r| r.v.y));
+        fill(&mut s.omega, &mut self.rec.iter().map(|r| r.omega));
+        s.broken.clear();
+        s.broken.extend(self.breaks.iter().map(|b| b.beam));
     }
 }
+
+/// The frame hook of [`simulate_frames`]: called with the state and the beams broken
+/// so far (in the order they broke, with their times).
+pub type FrameHook<'a> = dyn FnMut(&Snapshot, &[Break]) + 'a;
 
 /// Runs one impact from the initial state until the stop rule (docs/MODEL.md section 3)
 /// and returns its observables.
 pub fn simulate(params: &Params, opts: &RunOptions) -> Result<RunResult, SimError> {
+    simulate_frames(params, opts, &mut |_, _| {})
+}
+
+/// [`simulate`], handing frames to `on_frame` as it goes: the state at step 0, every
+/// [`RunOptions::frame_every`] steps and at the last step (none if `frame_every` is 0).
+/// The hook only reads: the results are bit for bit those of [`simulate`]. Its frame
+/// buffer is reused, so the step loop allocates nothing for it either.
+pub fn simulate_frames(
+    params: &Params,
+    opts: &RunOptions,
+    on_frame: &mut FrameHook,
+) -> Result<RunResult, SimError> {
     let started = Instant::now();
     let mut w = World::new(params)?;
+    let frame_every = opts.frame_every;
+    let mut frame = Snapshot::default();
+    if frame_every > 0 {
+        w.fill_snapshot(&mut frame);
+        on_frame(&frame, &w.breaks);
+    }
     let m_total: f64 = w.mass.iter().sum();
     let e0 = 0.5 * m_total * params.v0 * params.v0;
     let quiet = params.quiet_window_s();
@@ -699,6 +736,10 @@ pub fn simulate(params: &Params, opts: &RunOptions) -> Result<RunResult, SimErro
         while next_snap < snap_times.len() && w.t >= snap_times[next_snap] {
             snapshots.push(w.snapshot());
             next_snap += 1;
+        }
+        if frame_every > 0 && w.step % frame_every == 0 {
+            w.fill_snapshot(&mut frame);
+            on_frame(&frame, &w.breaks);
         }
         if w.step % every == 0 {
             let s = sample(&w);
@@ -741,6 +782,10 @@ pub fn simulate(params: &Params, opts: &RunOptions) -> Result<RunResult, SimErro
     }
     if series.last().is_none_or(|s| s.t < w.t) {
         series.push(sample(&w));
+    }
+    if frame_every > 0 && w.step % frame_every != 0 {
+        w.fill_snapshot(&mut frame);
+        on_frame(&frame, &w.breaks);
     }
 
     // Observables.
