@@ -1,12 +1,16 @@
 //! `shatter simulate`: one run, its observables to stdout (JSON or a short summary),
-//! and optionally pictures of the crack pattern and of the deformed disc.
+//! and optionally pictures of the crack pattern and of the deformed disc, and the run
+//! as a time series for ParaView and OVITO (`--vtk`).
 
 use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 
-use crate::report::pictures;
+use crate::report::{pictures, vtk};
 use crate::sim::{self, Params, RunOptions};
+
+/// Steps between two `--vtk` frames unless `--vtk-every` says otherwise.
+const DEFAULT_VTK_EVERY: u64 = 100;
 
 /// Arguments of `shatter simulate`.
 #[derive(Debug, clap::Args)]
@@ -41,6 +45,15 @@ pub struct Args {
     /// Folder for the snapshot pictures.
     #[arg(long, value_name = "DIR")]
     picture_dir: Option<PathBuf>,
+    /// Write the run as a time series into this folder: `run.pvd` (open it in
+    /// ParaView) over per-frame VTK files of the polygons and beams and the plate,
+    /// and `run.xyz` (extended XYZ, for OVITO).
+    #[arg(long, value_name = "DIR")]
+    vtk: Option<PathBuf>,
+    /// Steps between two --vtk frames (the first and the last step always are
+    /// frames) [default: 100].
+    #[arg(long, value_name = "N", requires = "vtk", value_parser = clap::value_parser!(u64).range(1..))]
+    vtk_every: Option<u64>,
 }
 
 /// Resolves the parameters of a `simulate` command line.
@@ -85,22 +98,54 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     {
         bail!("--snapshots: {t} is not a time >= 0 s");
     }
+    let disc = if args.picture.is_some() || args.picture_dir.is_some() || args.vtk.is_some() {
+        Some(sim::Disc::build(&params)?)
+    } else {
+        None
+    };
+    let mut frames = match (&args.vtk, &disc) {
+        (Some(dir), Some(disc)) => Some(
+            vtk::FrameWriter::create(dir, disc.clone())
+                .with_context(|| format!("--vtk {}", dir.display()))?,
+        ),
+        _ => None,
+    };
+    let every = args.vtk_every.unwrap_or(DEFAULT_VTK_EVERY);
     let opts = RunOptions {
         snapshots: args.snapshots.clone(),
-        ..RunOptions::default()
+        frame_every: if frames.is_some() { every } else { 0 },
     };
-    let result = sim::simulate(&params, &opts)?;
-    if let Some(path) = &args.picture {
-        let disc = sim::Disc::build(&params)?;
-        let svg = pictures::reassembled(&disc, &result.polygon_fragment, &result.breaks);
+    // The hook only writes files; the first failure stops the writing, not the run.
+    let mut frame_error = None;
+    let result = sim::simulate_frames(&params, &opts, &mut |s, breaks| {
+        if let (Some(w), None) = (frames.as_mut(), &frame_error) {
+            if let Err(e) = w.frame(s, breaks) {
+                frame_error = Some(e);
+            }
+        }
+    })?;
+    if let Some(e) = frame_error {
+        return Err(e).context("--vtk: writing a frame");
+    }
+    if let Some(w) = frames {
+        let s = w.finish().context("--vtk: finishing")?;
+        eprintln!(
+            "wrote {}: {} frames, every {every} steps ({} files, {:.1} MB)",
+            s.pvd.display(),
+            s.frames,
+            s.files,
+            s.bytes as f64 / 1e6
+        );
+    }
+    if let (Some(path), Some(disc)) = (&args.picture, &disc) {
+        let svg = pictures::reassembled(disc, &result.polygon_fragment, &result.breaks);
         std::fs::write(path, svg).with_context(|| format!("writing {}", path.display()))?;
     }
-    if let Some(dir) = &args.picture_dir {
+    if let (Some(dir), Some(disc)) = (&args.picture_dir, &disc) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        let disc = sim::Disc::build(&params)?;
         for s in &result.snapshots {
             let path = dir.join(format!("snapshot-{:.6}.svg", s.t));
-            let svg = pictures::snapshot(&disc, s);
+            let svg = pictures::snapshot(disc, s);
             std::fs::write(&path, svg).with_context(|| format!("writing {}", path.display()))?;
         }
     }
