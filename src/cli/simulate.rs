@@ -1,13 +1,16 @@
 //! `shatter simulate`: one run, its observables to stdout (JSON or a short summary),
 //! and optionally pictures of the crack pattern and of the deformed disc, and the run
-//! as a time series for ParaView and OVITO (`--vtk`).
+//! as a time series for ParaView and OVITO (`--vtk`). With `--key` it replays a stored
+//! job: the parameters come from the database, everything else is as for a new run.
 
 use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 
+use crate::campaign::job_key;
 use crate::report::{pictures, vtk};
-use crate::sim::{self, Params, RunOptions};
+use crate::sim::{self, Params, RunOptions, MODEL_VERSION};
+use crate::store::Store;
 
 /// Steps between two `--vtk` frames unless `--vtk-every` says otherwise.
 const DEFAULT_VTK_EVERY: u64 = 100;
@@ -33,6 +36,13 @@ pub struct Args {
     /// Accept a time step above the stability bound.
     #[arg(long)]
     force: bool,
+    /// Replay the stored job with this key (a unique prefix is enough, as in git):
+    /// its parameters come from the database.
+    #[arg(long, value_name = "KEY", conflicts_with_all = ["radius", "v0", "theta", "seed", "set", "force"])]
+    key: Option<String>,
+    /// The database of --key [default: shatter.sqlite].
+    #[arg(long, value_name = "FILE", requires = "key")]
+    db: Option<PathBuf>,
     /// Print one JSON object with every observable.
     #[arg(long)]
     json: bool,
@@ -54,6 +64,29 @@ pub struct Args {
     /// frames) [default: 100].
     #[arg(long, value_name = "N", requires = "vtk", value_parser = clap::value_parser!(u64).range(1..))]
     vtk_every: Option<u64>,
+}
+
+/// The parameters of stored job `prefix` in `db`, with a warning on stderr when this
+/// binary would not make the same experiment of them.
+fn replay_params(prefix: &str, db: &std::path::Path) -> anyhow::Result<Params> {
+    let store = Store::open_read_only(db)?;
+    let key = store.resolve_key(prefix)?;
+    let job = store.job(&key)?;
+    if job.model_version != MODEL_VERSION {
+        eprintln!(
+            "warning: job {key} was made by model version {}; this binary implements model version {MODEL_VERSION}, so its results may differ from the stored ones",
+            job.model_version
+        );
+    } else if job_key(&job.params) != key {
+        eprintln!(
+            "warning: the stored parameters of job {key} hash to another key ({}): they were changed after the job was registered",
+            job_key(&job.params)
+        );
+    }
+    job.params
+        .validate()
+        .with_context(|| format!("{}: job {key}", db.display()))?;
+    Ok(job.params)
 }
 
 /// Resolves the parameters of a `simulate` command line.
@@ -87,7 +120,16 @@ fn resolve(args: &Args) -> anyhow::Result<Params> {
 
 /// Runs `shatter simulate`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let params = resolve(&args)?;
+    let params = match &args.key {
+        Some(prefix) => {
+            let db = args
+                .db
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("shatter.sqlite"));
+            replay_params(prefix, &db)?
+        }
+        None => resolve(&args)?,
+    };
     if !args.snapshots.is_empty() && args.picture_dir.is_none() {
         bail!("--snapshots needs --picture-dir DIR");
     }

@@ -1,10 +1,12 @@
 //! The SQLite result store: opening with the pragmas and migrations ([`db`]),
-//! registering campaigns and claiming jobs ([`jobs`]), writing results ([`results`]).
+//! registering campaigns and claiming jobs ([`jobs`]), writing results ([`results`]),
+//! reading single jobs back ([`read`]).
 //! The schema is the SQL interface users query (`migrations/`, docs/ARCHITECTURE.md "Store").
 
 pub mod db;
 pub mod jobs;
 pub mod merge;
+pub mod read;
 pub mod results;
 
 pub use db::{schema_version, Store, StoreError, SCHEMA_VERSION};

@@ -1,0 +1,196 @@
+//! Integration tests of issue 16: `simulate --key` replays a stored job (a unique key
+//! prefix is enough) with every output option of `simulate`.
+
+use serde_json::Value;
+
+#[path = "cli/util.rs"]
+mod util;
+
+use util::{db, Dir};
+
+/// 6 speeds x 3 seeds of R = 3 cm: 18 jobs, so that (18 > 16 hex digits) two keys
+/// share their first digit.
+fn campaign(d: &Dir) {
+    d.write(
+        "r.toml",
+        &util::tiny_spec("rp", &[200.0, 400.0, 600.0, 800.0, 1000.0, 1200.0], 3),
+    );
+    d.ok(&["run", "r.toml", "--db", "r.sqlite", "--jobs", "2"]);
+}
+
+fn text(conn: &rusqlite::Connection, sql: &str) -> String {
+    conn.query_row(sql, [], |r| r.get(0))
+        .unwrap_or_else(|e| panic!("{sql}: {e}"))
+}
+
+/// `simulate --json` output without the two timings, and with -0.0 as the 0.0 that
+/// the store keeps of it.
+fn strip(json: &str) -> Value {
+    fn zero(v: &mut Value) {
+        match v {
+            Value::Number(n) if n.as_f64() == Some(0.0) && n.is_f64() => *v = Value::from(0.0),
+            Value::Array(a) => a.iter_mut().for_each(zero),
+            Value::Object(m) => m.values_mut().for_each(zero),
+            _ => {}
+        }
+    }
+    let mut v: Value = serde_json::from_str(json).expect("--json parses");
+    let m = v.as_object_mut().unwrap();
+    m.remove("wall_seconds");
+    m.remove("polygon_steps_per_second");
+    zero(&mut v);
+    v
+}
+
+/// An error of `shatter ARGS`: one line, no panic.
+fn one_line_error(d: &Dir, args: &[&str]) -> String {
+    let out = d.run(args);
+    assert!(!out.status.success(), "{args:?} should fail");
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert!(err.starts_with("error: "), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    err
+}
+
+#[test]
+fn replay_by_key_prefix_prints_the_stored_run() {
+    let d = Dir::new();
+    campaign(&d);
+    let conn = db(&d.path("r.sqlite"));
+    let key = text(
+        &conn,
+        "SELECT key FROM campaign_points WHERE v0 = 800 AND seed = 2",
+    );
+    let prefix = &key[..8];
+    let replay = d.ok(&["simulate", "--key", prefix, "--db", "r.sqlite", "--json"]);
+    let r = strip(&replay);
+    // Every stored observable, fragment and break is the replayed one, bit for bit.
+    let runs = util::dump(
+        &conn,
+        &format!(
+            "SELECT n_broken, n_fragments, m_max, m_2nd, moment_2, e_kinetic_final, \
+             plate_force_max, t_end, steps FROM runs WHERE key = '{key}'"
+        ),
+    );
+    let from_json = ["n_broken", "n_fragments", "m_max", "m_2nd", "moment_2"]
+        .iter()
+        .chain(&["e_kinetic_final", "plate_force_max", "t_end", "steps"])
+        .map(|k| match &r[*k] {
+            Value::Number(n) if n.is_f64() => format!("{:016x}", n.as_f64().unwrap().to_bits()),
+            v => v.to_string(),
+        })
+        .collect::<Vec<_>>()
+        .join("|");
+    assert_eq!(runs, vec![from_json]);
+    let frags = util::dump(
+        &conn,
+        &format!("SELECT mass, x, vy FROM fragments WHERE key = '{key}' ORDER BY idx"),
+    );
+    let bits = |v: &Value| format!("{:016x}", v.as_f64().unwrap().to_bits());
+    let json_frags: Vec<String> = r["fragments"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| format!("{}|{}|{}", bits(&f["mass"]), bits(&f["x"]), bits(&f["vy"])))
+        .collect();
+    assert_eq!(frags, json_frags);
+    assert!(r["n_broken"].as_u64().unwrap() > 0, "a run that breaks");
+    let breaks = util::dump(
+        &conn,
+        &format!("SELECT beam, t FROM breaks WHERE key = '{key}' ORDER BY idx"),
+    );
+    let json_breaks: Vec<String> = r["breaks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|b| format!("{}|{}", b["beam"], bits(&b["t"])))
+        .collect();
+    assert_eq!(breaks, json_breaks);
+
+    // The same as the command line that makes the same experiment.
+    let explicit = [
+        "simulate",
+        "--radius",
+        "3",
+        "--v0",
+        "800",
+        "--theta",
+        "90",
+        "--seed",
+        "2",
+        "--set",
+        "series_every=100",
+        "--json",
+    ];
+    assert_eq!(strip(&d.ok(&explicit)), r);
+    // Every output option works on a replay, and draws what the explicit run draws.
+    d.ok(&[
+        "simulate",
+        "--key",
+        prefix,
+        "--db",
+        "r.sqlite",
+        "--picture",
+        "replay.svg",
+        "--snapshots",
+        "0.0002",
+        "--picture-dir",
+        "snaps",
+    ]);
+    let mut explicit_pic: Vec<&str> = explicit[..explicit.len() - 1].to_vec();
+    explicit_pic.extend(["--picture", "explicit.svg"]);
+    d.ok(&explicit_pic);
+    let read = |f: &str| std::fs::read_to_string(d.path(f)).unwrap();
+    assert_eq!(read("replay.svg"), read("explicit.svg"));
+    assert!(read("replay.svg").contains("class=\"cracks\""));
+    assert_eq!(std::fs::read_dir(d.path("snaps")).unwrap().count(), 1);
+    // The full key works too, in upper case as well.
+    let full = d.ok(&[
+        "simulate",
+        "--key",
+        &key.to_uppercase(),
+        "--db",
+        "r.sqlite",
+        "--json",
+    ]);
+    assert_eq!(strip(&full), r);
+}
+
+#[test]
+fn unknown_and_ambiguous_prefixes_are_one_line_errors() {
+    let d = Dir::new();
+    campaign(&d);
+    let conn = db(&d.path("r.sqlite"));
+    let shared = text(
+        &conn,
+        "SELECT substr(key, 1, 1) FROM jobs GROUP BY 1 HAVING count(*) > 1 LIMIT 1",
+    );
+    let e = one_line_error(&d, &["simulate", "--key", &shared, "--db", "r.sqlite"]);
+    assert!(
+        e.contains(&format!("`{shared}` is ambiguous")) && e.contains("give more digits"),
+        "{e}"
+    );
+    let absent = text(
+        &conn,
+        "WITH RECURSIVE h(c) AS (SELECT 0 UNION ALL SELECT c + 1 FROM h WHERE c < 255)
+         SELECT printf('%02x', c) FROM h
+         WHERE printf('%02x', c) NOT IN (SELECT substr(key, 1, 2) FROM jobs) LIMIT 1",
+    );
+    let e = one_line_error(&d, &["simulate", "--key", &absent, "--db", "r.sqlite"]);
+    assert!(
+        e.contains(&format!("no job key starts with `{absent}`")),
+        "{e}"
+    );
+    assert!(e.contains("r.sqlite"), "{e}");
+    let e = one_line_error(&d, &["simulate", "--key", "xyz", "--db", "r.sqlite"]);
+    assert!(e.contains("`xyz` is not a job key prefix"), "{e}");
+    let e = one_line_error(&d, &["simulate", "--key", "ab", "--db", "none.sqlite"]);
+    assert!(e.contains("none.sqlite: no such database"), "{e}");
+    // --key takes the parameters from the store: none may be given besides.
+    let out = d.run(&["simulate", "--key", &shared, "--v0", "100"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot be used with"));
+    let out = d.run(&["simulate", "--db", "r.sqlite"]);
+    assert!(!out.status.success(), "--db needs --key");
+}
