@@ -24,6 +24,8 @@ pub struct CampaignInfo {
     pub description: String,
     /// The spec file it was registered from.
     pub spec_file: String,
+    /// The database it was read from, as given (for the replay commands of the report).
+    pub db: String,
 }
 
 /// One finished run of the campaign (observables as stored).
@@ -269,6 +271,7 @@ fn load_info(conn: &Connection, name: &str, db: &str) -> Result<CampaignInfo> {
                 name: r.get(0)?,
                 description: r.get(1)?,
                 spec_file: r.get(2)?,
+                db: db.to_string(),
             })
         })?
         .next()

@@ -566,9 +566,12 @@ pub fn crack_figures(
                     crack_file_name(g.radius, g.theta, run.v0, run.seed),
                     &svg,
                     title,
-                    "The disc reassembled: every polygon at its initial place, coloured by \
-                     the fragment it ends in (grey: the largest), broken beams drawn black."
-                        .into(),
+                    format!(
+                        "The disc reassembled: every polygon at its initial place, coloured by \
+                         the fragment it ends in (grey: the largest), broken beams drawn black. \
+                         {}",
+                        replay_note(&run.key, &data.info.db)
+                    ),
                     1,
                 )?,
                 Err(reason) => set.miss(Section::CrackPatterns, title, reason),
@@ -576,6 +579,21 @@ pub fn crack_figures(
         }
     }
     Ok(())
+}
+
+/// Names the job `key` that made a picture, and the command that replays it from `db`
+/// (a 12-digit key prefix, as `shatter status` prints it).
+pub fn replay_note(key: &str, db: &str) -> String {
+    let short = &key[..key.len().min(12)];
+    let db = if db == "shatter.sqlite" {
+        String::new()
+    } else {
+        format!(" --db {db}")
+    };
+    format!(
+        "Job `{short}`: `shatter simulate --key {short}{db} --picture crack.svg --vtk frames` \
+         redraws it and writes its frames for ParaView."
+    )
 }
 
 /// Rebuilds the disc of a stored job and draws its crack pattern; checks that the
@@ -614,6 +632,18 @@ fn crack_svg(n_polygons: i64, detail: Option<&JobDetail>) -> std::result::Result
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn replay_notes_name_the_key_and_the_database() {
+        let key = "0123456789abcdef0123";
+        let n = replay_note(key, "runs/demo.sqlite");
+        assert!(n.contains("Job `0123456789ab`"), "{n}");
+        assert!(
+            n.contains("`shatter simulate --key 0123456789ab --db runs/demo.sqlite --picture"),
+            "{n}"
+        );
+        assert!(!replay_note(key, "shatter.sqlite").contains("--db"));
+    }
 
     #[test]
     fn tags_are_file_name_safe() {
