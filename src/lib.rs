@@ -3,8 +3,8 @@
 //!
 //! Data flows one way: [`campaign`] expands a spec into jobs; [`runner`] runs them on a
 //! worker pool with the [`sim`] simulator and hands results to [`store`] (SQLite);
-//! [`analysis`] reads the store; [`report`] writes tables, fits and plots; [`cli`] is
-//! the only module that talks to the user.
+//! [`analysis`] reads the store; [`report`] writes tables, fits and plots; [`verify`]
+//! compares stored jobs with reruns; [`cli`] is the only module that talks to the user.
 
 pub mod analysis;
 pub mod campaign;
@@ -13,6 +13,7 @@ pub mod report;
 pub mod runner;
 pub mod sim;
 pub mod store;
+pub mod verify;
 
 /// Crate version and git commit (when built from a checkout), recorded with every job.
 pub fn code_version() -> String {

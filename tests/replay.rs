@@ -1,5 +1,7 @@
 //! Integration tests of issue 16: `simulate --key` replays a stored job (a unique key
-//! prefix is enough) with every output option of `simulate`.
+//! prefix is enough) with every output option of `simulate`; `verify` re-runs stored
+//! jobs, passes on an untouched store and names the field and both values of a stored
+//! value changed by SQL.
 
 use serde_json::Value;
 
@@ -193,4 +195,134 @@ fn unknown_and_ambiguous_prefixes_are_one_line_errors() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot be used with"));
     let out = d.run(&["simulate", "--db", "r.sqlite"]);
     assert!(!out.status.success(), "--db needs --key");
+}
+
+/// The lines of `verify` output that name a job: (key prefix, rest).
+fn job_lines(out: &str) -> Vec<(String, String)> {
+    out.lines()
+        .filter(|l| l.contains(" R=") && l.contains(": "))
+        .map(|l| {
+            let (k, rest) = l.split_once(' ').unwrap();
+            (k.to_string(), rest.to_string())
+        })
+        .collect()
+}
+
+#[test]
+fn verify_passes_on_the_store_and_names_a_tampered_value() {
+    let d = Dir::new();
+    campaign(&d);
+    let out = d.ok(&["verify", "rp", "--db", "r.sqlite", "--sample", "4"]);
+    let jobs = job_lines(&out);
+    assert_eq!(jobs.len(), 4, "{out}");
+    assert!(jobs.iter().all(|(_, r)| r.ends_with(": same")), "{out}");
+    assert!(out.contains("4 same, 0 not, of 4 jobs"), "{out}");
+    // Spread over the grid: four different speeds; the same sample every time.
+    let mut speeds: Vec<&str> = jobs
+        .iter()
+        .map(|(_, r)| r.split("v0=").nth(1).unwrap().split(' ').next().unwrap())
+        .collect();
+    speeds.dedup();
+    assert!(speeds.len() >= 3, "{out}");
+    let again = d.ok(&[
+        "verify", "rp", "--db", "r.sqlite", "--sample", "4", "--no-log",
+    ]);
+    assert_eq!(job_lines(&again), jobs);
+    // The log beside the database, and the report quotes it.
+    let log: Value =
+        serde_json::from_str(&std::fs::read_to_string(d.path("r.sqlite.verified.json")).unwrap())
+            .unwrap();
+    let v = &log["verifications"];
+    assert_eq!(v.as_array().unwrap().len(), 1, "--no-log wrote nothing");
+    assert_eq!(v[0]["campaign"], "rp");
+    assert_eq!(v[0]["done_jobs"], 18);
+    assert!(v[0]["code_version"].as_str().unwrap().starts_with("0."));
+    d.ok(&["report", "rp", "--db", "r.sqlite", "--out", "rep"]);
+    let md = std::fs::read_to_string(d.path("rep/report.md")).unwrap();
+    let line = md
+        .lines()
+        .find(|l| l.contains("Last verified"))
+        .expect("verified line");
+    assert!(line.contains(v[0]["at"].as_str().unwrap()), "{line}");
+    assert!(
+        line.contains("4 of 18 done jobs re-run, every one the same"),
+        "{line}"
+    );
+    // Every crack picture names its key and the command that replays it.
+    let cracks: Vec<&str> = md
+        .lines()
+        .filter(|l| l.starts_with("*Crack pattern"))
+        .collect();
+    assert!(!cracks.is_empty());
+    let conn = db(&d.path("r.sqlite"));
+    for c in &cracks {
+        let short = c.split("--key ").nth(1).unwrap().split(' ').next().unwrap();
+        assert_eq!(short.len(), 12, "{c}");
+        assert!(c.contains("--db r.sqlite --picture"), "{c}");
+        let n = util::int(
+            &conn,
+            &format!("SELECT count(*) FROM jobs WHERE key LIKE '{short}%'"),
+        );
+        assert_eq!(n, 1, "{c}");
+    }
+    drop(conn);
+
+    // Tamper with one fragment velocity of one sampled job and one count of another.
+    let (k1, k2) = (&jobs[1].0, &jobs[3].0);
+    let rw = rusqlite::Connection::open(d.path("r.sqlite")).unwrap();
+    let (stored_vx, n_broken): (f64, i64) = rw
+        .query_row(
+            &format!(
+                "SELECT (SELECT vx FROM fragments WHERE key LIKE '{k1}%' AND idx = 0),
+                        (SELECT n_broken FROM runs WHERE key LIKE '{k2}%')"
+            ),
+            [],
+            |r| Ok((r.get(0)?, r.get(1)?)),
+        )
+        .unwrap();
+    let tampered = stored_vx + 1e-6;
+    rw.execute(
+        &format!("UPDATE fragments SET vx = ?1 WHERE key LIKE '{k1}%' AND idx = 0"),
+        [tampered],
+    )
+    .unwrap();
+    rw.execute(
+        &format!("UPDATE runs SET n_broken = n_broken + 1 WHERE key LIKE '{k2}%'"),
+        [],
+    )
+    .unwrap();
+    drop(rw);
+    let out = d.run(&["verify", "rp", "--db", "r.sqlite", "--sample", "4"]);
+    assert!(!out.status.success(), "a difference fails");
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("2 of 4 verified jobs of `rp` do not reproduce"),
+        "{stderr}"
+    );
+    let lines = job_lines(&stdout);
+    assert_eq!(lines.len(), 4, "{stdout}");
+    assert!(
+        lines[0].1.ends_with(": same") && lines[2].1.ends_with(": same"),
+        "{stdout}"
+    );
+    let want = format!("differs at fragments[0].vx: stored {tampered:?}, recomputed {stored_vx:?}");
+    assert!(lines[1].1.ends_with(&want), "{stdout}\nwant {want}");
+    let want = format!(
+        "differs at runs.n_broken: stored {}, recomputed {n_broken}",
+        n_broken + 1
+    );
+    assert!(lines[3].1.ends_with(&want), "{stdout}\nwant {want}");
+    d.ok(&["report", "rp", "--db", "r.sqlite", "--out", "rep"]);
+    let md = std::fs::read_to_string(d.path("rep/report.md")).unwrap();
+    assert!(
+        md.contains("4 of 18 done jobs re-run, 2 of them differ or failed"),
+        "{md}"
+    );
+
+    // Mistakes are one line.
+    let e = one_line_error(&d, &["verify", "nope", "--db", "r.sqlite"]);
+    assert!(e.contains("no campaign named `nope`"), "{e}");
+    let e = one_line_error(&d, &["verify", "rp", "--db", "none.sqlite"]);
+    assert!(e.contains("no such database"), "{e}");
 }

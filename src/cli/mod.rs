@@ -13,6 +13,7 @@ mod run;
 mod simulate;
 mod slurm;
 mod status;
+mod verify;
 
 /// Exit code of a failed command.
 pub const EXIT_FAILURE: u8 = 1;
@@ -45,6 +46,8 @@ enum Command {
     Merge(merge::Args),
     /// Write (and optionally submit) a Slurm job array for a campaign.
     Slurm(slurm::Args),
+    /// Re-run a sample of a campaign's done jobs and compare with the store, bit for bit.
+    Verify(verify::Args),
 }
 
 /// An error that carries its own exit code (e.g. an interrupted run).
@@ -70,6 +73,7 @@ pub fn main() -> ExitCode {
         Command::Report(a) => report::run(a),
         Command::Merge(a) => merge::run(a),
         Command::Slurm(a) => slurm::run(a),
+        Command::Verify(a) => verify::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -101,6 +101,36 @@ fn table(w: &mut String, t: &Table) {
     let _ = writeln!(w, "CSV: `{}.csv`\n", t.name);
 }
 
+/// When campaign `name` was last verified against a binary (`shatter verify`, from
+/// the log beside database `db`), or that it never was.
+pub fn verification_line(db: &str, name: &str) -> String {
+    let log = crate::verify::log_path(std::path::Path::new(db));
+    match crate::verify::last_verification(std::path::Path::new(db), name) {
+        Ok(Some(v)) => {
+            let outcome = if v.passed() {
+                "every one the same bit for bit".to_string()
+            } else {
+                format!("{} of them differ or failed", v.jobs.len() - v.same())
+            };
+            format!(
+                "Last verified {} by `shatter verify` {} (model version {}): {} of {} done \
+                 jobs re-run, {outcome} (`{}`).",
+                v.at,
+                v.code_version,
+                v.model_version,
+                v.jobs.len(),
+                v.done_jobs,
+                log.display()
+            )
+        }
+        Ok(None) => format!(
+            "Not verified yet: `shatter verify {name}` re-runs a sample of the jobs and compares \
+             them with the store."
+        ),
+        Err(e) => format!("Verification log unreadable: {e}."),
+    }
+}
+
 /// Renders `report.md`.
 pub fn render(p: &ReportParts) -> String {
     let d = p.data;
@@ -149,6 +179,7 @@ pub fn render(p: &ReportParts) -> String {
             v.runs
         );
     }
+    let _ = writeln!(w, "- {}", verification_line(p.db, &d.info.name));
     let _ = writeln!(
         w,
         "- This report: `shatter report` {}.\n",
