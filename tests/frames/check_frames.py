@@ -115,7 +115,7 @@ def draw(path, panels, title):
         nf = len(paths)
         out.append(
             f'<text x="{ox + 5:.1f}" y="{ph + 15:.1f}" font-family="sans-serif" '
-            f'font-size="11">t = {t * 1e3:.3f} ms: {nf} fragments</text>'
+            f'font-size="11">t = {t * 1e3:.3f} ms: {nf} fragment{"s" if nf != 1 else ""}</text>'
         )
     out.append(
         f'<text x="5" y="{ph + 30:.1f}" font-family="sans-serif" font-size="11">{title}</text>'
