@@ -1,12 +1,19 @@
 //! `shatter simulate`: one run, its observables to stdout (JSON or a short summary),
-//! and optionally pictures of the crack pattern and of the deformed disc.
+//! and optionally pictures of the crack pattern and of the deformed disc, and the run
+//! as a time series for ParaView and OVITO (`--vtk`). With `--key` it replays a stored
+//! job: the parameters come from the database, everything else is as for a new run.
 
 use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 
-use crate::report::pictures;
-use crate::sim::{self, Params, RunOptions};
+use crate::campaign::job_key;
+use crate::report::{pictures, vtk};
+use crate::sim::{self, Params, RunOptions, MODEL_VERSION};
+use crate::store::Store;
+
+/// Steps between two `--vtk` frames unless `--vtk-every` says otherwise.
+const DEFAULT_VTK_EVERY: u64 = 100;
 
 /// Arguments of `shatter simulate`.
 #[derive(Debug, clap::Args)]
@@ -29,6 +36,13 @@ pub struct Args {
     /// Accept a time step above the stability bound.
     #[arg(long)]
     force: bool,
+    /// Replay the stored job with this key (a unique prefix is enough, as in git):
+    /// its parameters come from the database.
+    #[arg(long, value_name = "KEY", conflicts_with_all = ["radius", "v0", "theta", "seed", "set", "force"])]
+    key: Option<String>,
+    /// The database of --key [default: shatter.sqlite].
+    #[arg(long, value_name = "FILE", requires = "key")]
+    db: Option<PathBuf>,
     /// Print one JSON object with every observable.
     #[arg(long)]
     json: bool,
@@ -41,6 +55,38 @@ pub struct Args {
     /// Folder for the snapshot pictures.
     #[arg(long, value_name = "DIR")]
     picture_dir: Option<PathBuf>,
+    /// Write the run as a time series into this folder: `run.pvd` (open it in
+    /// ParaView) over per-frame VTK files of the polygons and beams and the plate,
+    /// and `run.xyz` (extended XYZ, for OVITO).
+    #[arg(long, value_name = "DIR")]
+    vtk: Option<PathBuf>,
+    /// Steps between two --vtk frames (the first and the last step always are
+    /// frames) [default: 100].
+    #[arg(long, value_name = "N", requires = "vtk", value_parser = clap::value_parser!(u64).range(1..))]
+    vtk_every: Option<u64>,
+}
+
+/// The parameters of stored job `prefix` in `db`, with a warning on stderr when this
+/// binary would not make the same experiment of them.
+fn replay_params(prefix: &str, db: &std::path::Path) -> anyhow::Result<Params> {
+    let store = Store::open_read_only(db)?;
+    let key = store.resolve_key(prefix)?;
+    let job = store.job(&key)?;
+    if job.model_version != MODEL_VERSION {
+        eprintln!(
+            "warning: job {key} was made by model version {}; this binary implements model version {MODEL_VERSION}, so its results may differ from the stored ones",
+            job.model_version
+        );
+    } else if job_key(&job.params) != key {
+        eprintln!(
+            "warning: the stored parameters of job {key} hash to another key ({}): they were changed after the job was registered",
+            job_key(&job.params)
+        );
+    }
+    job.params
+        .validate()
+        .with_context(|| format!("{}: job {key}", db.display()))?;
+    Ok(job.params)
 }
 
 /// Resolves the parameters of a `simulate` command line.
@@ -74,7 +120,16 @@ fn resolve(args: &Args) -> anyhow::Result<Params> {
 
 /// Runs `shatter simulate`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let params = resolve(&args)?;
+    let params = match &args.key {
+        Some(prefix) => {
+            let db = args
+                .db
+                .clone()
+                .unwrap_or_else(|| PathBuf::from("shatter.sqlite"));
+            replay_params(prefix, &db)?
+        }
+        None => resolve(&args)?,
+    };
     if !args.snapshots.is_empty() && args.picture_dir.is_none() {
         bail!("--snapshots needs --picture-dir DIR");
     }
@@ -85,21 +140,54 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     {
         bail!("--snapshots: {t} is not a time >= 0 s");
     }
+    let disc = if args.picture.is_some() || args.picture_dir.is_some() || args.vtk.is_some() {
+        Some(sim::Disc::build(&params)?)
+    } else {
+        None
+    };
+    let mut frames = match (&args.vtk, &disc) {
+        (Some(dir), Some(disc)) => Some(
+            vtk::FrameWriter::create(dir, disc.clone())
+                .with_context(|| format!("--vtk {}", dir.display()))?,
+        ),
+        _ => None,
+    };
+    let every = args.vtk_every.unwrap_or(DEFAULT_VTK_EVERY);
     let opts = RunOptions {
         snapshots: args.snapshots.clone(),
+        frame_every: if frames.is_some() { every } else { 0 },
     };
-    let result = sim::simulate(&params, &opts)?;
-    if let Some(path) = &args.picture {
-        let disc = sim::Disc::build(&params)?;
-        let svg = pictures::reassembled(&disc, &result.polygon_fragment, &result.breaks);
+    // The hook only writes files; the first failure stops the writing, not the run.
+    let mut frame_error = None;
+    let result = sim::simulate_frames(&params, &opts, &mut |s, breaks| {
+        if let (Some(w), None) = (frames.as_mut(), &frame_error) {
+            if let Err(e) = w.frame(s, breaks) {
+                frame_error = Some(e);
+            }
+        }
+    })?;
+    if let Some(e) = frame_error {
+        return Err(e).context("--vtk: writing a frame");
+    }
+    if let Some(w) = frames {
+        let s = w.finish().context("--vtk: finishing")?;
+        eprintln!(
+            "wrote {}: {} frames, every {every} steps ({} files, {:.1} MB)",
+            s.pvd.display(),
+            s.frames,
+            s.files,
+            s.bytes as f64 / 1e6
+        );
+    }
+    if let (Some(path), Some(disc)) = (&args.picture, &disc) {
+        let svg = pictures::reassembled(disc, &result.polygon_fragment, &result.breaks);
         std::fs::write(path, svg).with_context(|| format!("writing {}", path.display()))?;
     }
-    if let Some(dir) = &args.picture_dir {
+    if let (Some(dir), Some(disc)) = (&args.picture_dir, &disc) {
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        let disc = sim::Disc::build(&params)?;
         for s in &result.snapshots {
             let path = dir.join(format!("snapshot-{:.6}.svg", s.t));
-            let svg = pictures::snapshot(&disc, s);
+            let svg = pictures::snapshot(disc, s);
             std::fs::write(&path, svg).with_context(|| format!("writing {}", path.display()))?;
         }
     }

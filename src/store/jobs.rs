@@ -465,7 +465,7 @@ mod tests {
             "seeds = 2\nweibull_k = [0, 5]\ntension_only = [true, false]",
         ));
         s.register(&c).unwrap();
-        let mut stmt = s.conn.prepare("SELECT * FROM job_params").unwrap();
+        let stmt = s.conn.prepare("SELECT * FROM job_params").unwrap();
         let mut names: Vec<String> = stmt.column_names().map(String::from).collect();
         assert_eq!(names[..2], ["key", "model_version"]);
         names.drain(..2);

@@ -1,13 +1,14 @@
 //! The SQLite result store: opening with the pragmas and migrations ([`db`]),
 //! registering campaigns and claiming jobs ([`jobs`]), writing results ([`results`]),
-//! merging shards ([`merge`]) and exporting a campaign into a compact file ([`export`]).
-//! The schema is the SQL interface users query (`migrations/`, docs/ARCHITECTURE.md
-//! "Store").
+//! reading single jobs back ([`read`]), merging shards ([`merge`]) and exporting a
+//! campaign into a compact file ([`export`]). The schema is the SQL interface users
+//! query (`migrations/`, docs/ARCHITECTURE.md "Store").
 
 pub mod db;
 pub mod export;
 pub mod jobs;
 pub mod merge;
+pub mod read;
 pub mod results;
 
 pub use db::{schema_version, Store, StoreError, SCHEMA_VERSION};
