@@ -70,5 +70,5 @@ fn stock_sqlite3_shell_runs_the_readme_queries() {
         .current_dir(d.tmp.path())
         .output()
         .unwrap();
-    assert_eq!(String::from_utf8_lossy(&out.stdout), "2\n4\n");
+    assert_eq!(String::from_utf8_lossy(&out.stdout), "3\n4\n");
 }
