@@ -32,24 +32,24 @@ fn value_text(v: &Value) -> String {
     }
 }
 
-/// The folder of a model point: `key=value` of every swept key, joined by `_`.
-pub fn point_dir(point: &ModelPoint) -> String {
+/// The swept values of a model point as `key{eq}value`, joined by `sep`.
+fn joined(point: &ModelPoint, eq: &str, sep: &str) -> String {
     point
         .values
         .iter()
-        .map(|(k, v)| format!("{k}={}", value_text(v)))
+        .map(|(k, v)| format!("{k}{eq}{}", value_text(v)))
         .collect::<Vec<_>>()
-        .join("_")
+        .join(sep)
+}
+
+/// The folder of a model point: `key=value` of every swept key, joined by `_`.
+pub fn point_dir(point: &ModelPoint) -> String {
+    joined(point, "=", "_")
 }
 
 /// The label of a model point in legends: `key = value, ...`.
 fn point_label(point: &ModelPoint) -> String {
-    point
-        .values
-        .iter()
-        .map(|(k, v)| format!("{k} = {}", value_text(v)))
-        .collect::<Vec<_>>()
-        .join(", ")
+    joined(point, " = ", ", ")
 }
 
 /// The mean over the runs at `v0` of `group` of the mass fraction in fragments of
