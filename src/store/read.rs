@@ -361,6 +361,72 @@ mod tests {
         assert_eq!(crate::campaign::job_key(&back.params), c.jobs[0].key);
     }
 
+    /// A real run written with `finish_done` and read back by column name: every
+    /// observable of `simulate --json` that has a column equals its stored value, bit
+    /// for bit. Two columns swapped in the insert fail this (the run's observables
+    /// are all different numbers).
+    #[test]
+    fn every_run_column_round_trips_by_name() {
+        let dir = tempfile::tempdir().unwrap();
+        let mut s = Store::open(&dir.path().join("s.sqlite")).unwrap();
+        let text = "name = \"rt\"\n[sweep]\nradius = [4]\nv0 = [700]\ntheta = [60]\nseeds = 1\n";
+        let c = Campaign::new(
+            "rt".into(),
+            Spec::parse(text, Path::new("rt.toml")).unwrap(),
+        )
+        .unwrap();
+        s.register(&c).unwrap();
+        let keys: Vec<String> = c.jobs.iter().map(|j| j.key.clone()).collect();
+        let me = Worker::current();
+        let mut cursor = 0;
+        let got = s
+            .claim(&keys, &mut cursor, 1, &me, Duration::from_secs(60))
+            .unwrap();
+        let result =
+            crate::sim::simulate(&c.jobs[0].params, &crate::sim::RunOptions::default()).unwrap();
+        assert!(s.finish_done(&got[0], &result, 0.1, &me).unwrap());
+        let json = serde_json::to_value(&result).unwrap();
+        let run = s.stored_run(&got[0]).unwrap();
+        let mut compared = 0;
+        for (column, stored) in &run.run {
+            let Some(want) = json.get(column) else {
+                continue; // key, model_version: not observables of the result
+            };
+            match (want.as_f64(), stored.as_f64()) {
+                (Some(a), Some(b)) => assert_eq!(a.to_bits(), b.to_bits(), "runs.{column}"),
+                _ => assert_eq!(want, stored, "runs.{column}"),
+            }
+            compared += 1;
+        }
+        assert!(
+            compared >= RUN_COLUMNS.len() - 2,
+            "{compared} columns compared"
+        );
+        // The observables are distinct numbers, so a swap of two columns shows; but
+        // for `t_contact`, the first contact, which is one step (= `dt`) after the
+        // start, as the disc starts a hair above the plate.
+        let mut values: Vec<u64> = run
+            .run
+            .iter()
+            .filter(|(c, _)| json.get(c.as_str()).is_some() && c.as_str() != "t_contact")
+            .filter_map(|(_, v)| v.as_f64().map(f64::to_bits))
+            .collect();
+        let n = values.len();
+        values.sort_unstable();
+        values.dedup();
+        assert_eq!(values.len(), n, "two observables of the test run are equal");
+        for (i, f) in run.fragments.iter().enumerate() {
+            assert_eq!(
+                f["mass"].as_f64().unwrap().to_bits(),
+                result.fragments[i].mass.to_bits()
+            );
+            assert_eq!(
+                f["vy"].as_f64().unwrap().to_bits(),
+                result.fragments[i].vy.to_bits()
+            );
+        }
+    }
+
     #[test]
     fn jobs_and_results_read_back_as_stored() {
         let (_d, s, c) = stored();
