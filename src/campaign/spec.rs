@@ -753,7 +753,10 @@ seeds = 2
             list(1),
             list(0),
         );
-        let e = parse(&text).unwrap_err();
+        // Not `unwrap_err`: a wrongly accepted spec would print 2^18 values.
+        let Err(e) = parse(&text) else {
+            panic!("a spec of 2^64 jobs was accepted");
+        };
         assert!(e.contains("t.toml: sweep: makes more than"), "{e}");
         assert!(e.contains("more than the limit of 1000000"), "{e}");
     }
