@@ -15,7 +15,7 @@ use super::build::{clear_previous, write_manifest, write_single, ReportSummary};
 use super::data::{load_model_points, CampaignData, ModelPoint, PointStats, Stat};
 use super::error::{write_file, ReportError, Result};
 use super::figures::{crack_file_name, fmt_short, nearest_critical_run, tag, theta_label};
-use super::fits::{FitOptions, Fits, GroupFits};
+use super::fits::{FitOptions, Fits, GroupFits, TauAt};
 use super::plots::{write_svg, Plot, PlotPoint, Series, SeriesStyle};
 use super::tables::{fmt_num, Cell, Column, Table};
 use crate::analysis::CriticalMethod;
@@ -111,6 +111,28 @@ impl Row<'_> {
         })
     }
 
+    /// tau at the grid velocity nearest the primary critical point.
+    fn tau(&self) -> Option<&TauAt> {
+        self.group.tau.iter().find(|t| t.at_critical)
+    }
+
+    /// The least-squares tau at v_c: (tau, error, fragments in the fit, bins).
+    fn tau_ls(&self) -> Option<(f64, f64, usize, usize)> {
+        let f = self.tau()?.ls.as_ref().ok()?;
+        Some((f.tau, f.tau_err, f.n_in_range, f.bins_used))
+    }
+
+    /// The maximum-likelihood tau at v_c: (tau, error, fragments in the tail, m_min).
+    fn tau_mle(&self) -> Option<(f64, f64, usize, f64)> {
+        let f = self.tau()?.mle.as_ref().ok()?;
+        Some((f.tau, f.tau_err, f.n_tail, f.m_min))
+    }
+
+    /// The mass fraction in fragments of 3 to 100 polygons at v_c.
+    fn fraction(&self) -> Option<f64> {
+        intermediate_fraction(self.data, self.group, self.tau()?.v0)
+    }
+
     fn json(&self) -> Value {
         let crit: serde_json::Map<String, Value> = CriticalMethod::ALL
             .iter()
@@ -125,7 +147,6 @@ impl Row<'_> {
                 (m.name().to_string(), v)
             })
             .collect();
-        let tau = self.group.tau.iter().find(|t| t.at_critical);
         let values: serde_json::Map<String, Value> = self.point.values.iter().cloned().collect();
         json!({
             "model": values,
@@ -135,14 +156,14 @@ impl Row<'_> {
             "runs": self.group.runs.len(),
             "critical": crit,
             "spread": self.spread(),
-            "tau_v0": tau.map(|t| t.v0),
-            "tau_ls": tau.and_then(|t| t.ls.as_ref().ok()).map(|f| json!({
-                "tau": f.tau, "tau_err": f.tau_err, "n": f.n_in_range, "bins": f.bins_used,
+            "tau_v0": self.tau().map(|t| t.v0),
+            "tau_ls": self.tau_ls().map(|(tau, err, n, bins)| json!({
+                "tau": tau, "tau_err": err, "n": n, "bins": bins,
             })),
-            "tau_mle": tau.and_then(|t| t.mle.as_ref().ok()).map(|f| json!({
-                "tau": f.tau, "tau_err": f.tau_err, "n_tail": f.n_tail, "m_min": f.m_min,
+            "tau_mle": self.tau_mle().map(|(tau, err, n_tail, m_min)| json!({
+                "tau": tau, "tau_err": err, "n_tail": n_tail, "m_min": m_min,
             })),
-            "intermediate_fraction": tau.and_then(|t| intermediate_fraction(self.data, self.group, t.v0)),
+            "intermediate_fraction": self.fraction(),
             "crack_picture": self.crack_picture(),
         })
     }
@@ -192,7 +213,6 @@ fn summary_table(swept: &[String], rows: &[Row]) -> Table {
         columns,
     );
     for row in rows {
-        let j = row.json();
         let mut cells: Vec<Cell> = row
             .point
             .values
@@ -223,27 +243,30 @@ fn summary_table(swept: &[String], rows: &[Row]) -> Table {
             est(row
                 .critical(CriticalMethod::LargestInflection)
                 .map(|c| (c.2, c.3))),
-            j["tau_v0"].as_f64().map_or(Cell::Missing, Cell::Exact),
-            est(j["tau_ls"]["tau"]
-                .as_f64()
-                .map(|t| (t, j["tau_ls"]["tau_err"].as_f64().unwrap_or(f64::NAN)))),
-            j["tau_ls"]["n"].as_i64().map_or(Cell::Missing, Cell::Int),
-            est(j["tau_mle"]["tau"]
-                .as_f64()
-                .map(|t| (t, j["tau_mle"]["tau_err"].as_f64().unwrap_or(f64::NAN)))),
-            j["tau_mle"]["n_tail"]
-                .as_i64()
-                .map_or(Cell::Missing, Cell::Int),
-            j["intermediate_fraction"]
-                .as_f64()
-                .map_or(Cell::Missing, Cell::Num),
-            j["crack_picture"]
-                .as_str()
-                .map_or(Cell::Missing, |s| Cell::Text(s.to_string())),
+            row.tau().map_or(Cell::Missing, |t| Cell::Exact(t.v0)),
+            est(row.tau_ls().map(|f| (f.0, f.1))),
+            row.tau_ls()
+                .map_or(Cell::Missing, |f| Cell::Int(f.2 as i64)),
+            est(row.tau_mle().map(|f| (f.0, f.1))),
+            row.tau_mle()
+                .map_or(Cell::Missing, |f| Cell::Int(f.2 as i64)),
+            row.fraction().map_or(Cell::Missing, Cell::Num),
+            row.crack_picture().map_or(Cell::Missing, Cell::Text),
         ]);
         t.rows.push(cells);
     }
     t
+}
+
+/// The distinct (R, theta) of `rows`: radius ascending, angle descending.
+fn groups_of(rows: &[Row]) -> Vec<(f64, f64)> {
+    let mut groups: Vec<(f64, f64)> = rows
+        .iter()
+        .map(|r| (r.group.radius, r.group.theta))
+        .collect();
+    groups.sort_by(|a, b| a.0.total_cmp(&b.0).then(b.1.total_cmp(&a.1)));
+    groups.dedup();
+    groups
 }
 
 /// The seed means of one observable against v0 at (R, theta), as plot points.
@@ -344,12 +367,7 @@ pub fn write_model_report(
     write_file(&dir.join("fits.json"), &(pretty + "\n"))?;
 
     // One plot per observable and (R, theta), a curve per model point.
-    let mut groups: Vec<(f64, f64)> = rows
-        .iter()
-        .map(|r| (r.group.radius, r.group.theta))
-        .collect();
-    groups.sort_by(|a, b| a.0.total_cmp(&b.0).then(b.1.total_cmp(&a.1)));
-    groups.dedup();
+    let groups = groups_of(&rows);
     type Obs = (
         &'static str,
         &'static str,
@@ -483,12 +501,7 @@ fn lever_figures(dir: &Path, key: &str, rows: &[Row]) -> Result<Vec<(String, Str
     if rows.iter().any(|r| lever(r).is_none()) {
         return Ok(Vec::new());
     }
-    let mut groups: Vec<(f64, f64)> = rows
-        .iter()
-        .map(|r| (r.group.radius, r.group.theta))
-        .collect();
-    groups.sort_by(|a, b| a.0.total_cmp(&b.0).then(b.1.total_cmp(&a.1)));
-    groups.dedup();
+    let groups = groups_of(rows);
     let at = |g: (f64, f64)| format!("R = {} cm, {}", fmt_short(g.0), theta_label(g.1));
     let points = |g: (f64, f64), y: &dyn Fn(&Row) -> Option<(f64, f64)>| -> Vec<PlotPoint> {
         let mut v: Vec<PlotPoint> = rows
@@ -506,11 +519,6 @@ fn lever_figures(dir: &Path, key: &str, rows: &[Row]) -> Result<Vec<(String, Str
             .collect();
         v.sort_by(|a, b| a.x.total_cmp(&b.x));
         v
-    };
-    let json_est = |r: &Row, method: &str| {
-        let j = r.json();
-        let t = j[method]["tau"].as_f64()?;
-        Some((t, j[method]["tau_err"].as_f64().unwrap_or(f64::NAN)))
     };
     let mut plots: Vec<(String, Plot)> = Vec::new();
     let mut critical = Plot::new(
@@ -551,24 +559,20 @@ fn lever_figures(dir: &Path, key: &str, rows: &[Row]) -> Result<Vec<(String, Str
             points(g, &|r| r.spread().map(|s| (s, f64::NAN))),
             SeriesStyle::LineAndMarkers,
         ));
-        for method in ["tau_ls", "tau_mle"] {
-            tau = tau.series(Series::new(
-                format!(
-                    "{}, {}",
-                    if method == "tau_ls" { "LS" } else { "MLE" },
-                    at(g)
-                ),
-                points(g, &|r| json_est(r, method)),
+        tau = tau
+            .series(Series::new(
+                format!("LS, {}", at(g)),
+                points(g, &|r| r.tau_ls().map(|f| (f.0, f.1))),
+                SeriesStyle::LineAndMarkers,
+            ))
+            .series(Series::new(
+                format!("MLE, {}", at(g)),
+                points(g, &|r| r.tau_mle().map(|f| (f.0, f.1))),
                 SeriesStyle::LineAndMarkers,
             ));
-        }
         fraction = fraction.series(Series::new(
             at(g),
-            points(g, &|r| {
-                r.json()["intermediate_fraction"]
-                    .as_f64()
-                    .map(|f| (f, f64::NAN))
-            }),
+            points(g, &|r| r.fraction().map(|f| (f, f64::NAN))),
             SeriesStyle::LineAndMarkers,
         ));
     }
