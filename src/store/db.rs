@@ -528,6 +528,23 @@ pub(crate) fn file_uri(path: &Path) -> String {
     uri
 }
 
+/// Every row of `sql` as one `|`-joined line of its values (`Debug` form): for tests
+/// that compare tables between databases.
+#[cfg(test)]
+pub(crate) fn dump_rows(conn: &Connection, sql: &str) -> Vec<String> {
+    let mut stmt = conn.prepare(sql).unwrap();
+    let n = stmt.column_count();
+    stmt.query_map([], |r| {
+        Ok((0..n)
+            .map(|i| format!("{:?}", r.get_ref(i).unwrap()))
+            .collect::<Vec<_>>()
+            .join("|"))
+    })
+    .unwrap()
+    .collect::<Result<_, _>>()
+    .unwrap()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -618,19 +635,7 @@ mod tests {
                 .unwrap();
             }
         }
-        let dump = |c: &Connection, sql: &str| -> Vec<String> {
-            let mut stmt = c.prepare(sql).unwrap();
-            let n = stmt.column_count();
-            stmt.query_map([], |r| {
-                Ok((0..n)
-                    .map(|i| format!("{:?}", r.get_ref(i).unwrap()))
-                    .collect::<Vec<_>>()
-                    .join("|"))
-            })
-            .unwrap()
-            .collect::<Result<_, _>>()
-            .unwrap()
-        };
+        let dump = dump_rows;
         let by_key = [
             "SELECT * FROM fragments ORDER BY key, idx",
             "SELECT * FROM series ORDER BY key, idx",

@@ -185,22 +185,28 @@ impl ShardMerge {
     }
 }
 
+/// The shard's name for messages and whether it must be read `immutable=1`; an error
+/// if it is not a file or cannot be read.
+fn shard_file(shard: &Path) -> Result<(String, bool), MergeError> {
+    let name = shard.display().to_string();
+    if !shard.is_file() {
+        return Err(MergeError::Missing(name));
+    }
+    match read_immutable(shard) {
+        Ok(immutable) => Ok((name, immutable)),
+        Err(detail) => Err(MergeError::Unreadable { path: name, detail }),
+    }
+}
+
 impl Store {
     /// Checks the shard database at `shard` on its own, read-only: schema and model
     /// version, integrity, and its rows against themselves (see the module docs).
     pub fn check_shard(shard: &Path) -> Result<(), MergeError> {
-        let name = shard.display().to_string();
-        if !shard.is_file() {
-            return Err(MergeError::Missing(name));
-        }
+        let (name, immutable) = shard_file(shard)?;
         let sql = |source| MergeError::Sqlite {
             path: name.clone(),
             source,
         };
-        let immutable = read_immutable(shard).map_err(|detail| MergeError::Unreadable {
-            path: name.clone(),
-            detail,
-        })?;
         let conn = open_ro(shard, immutable).map_err(sql)?;
         check_version(&conn, "main", &name)?;
         check_contents(&conn, "main", &name)
@@ -210,10 +216,7 @@ impl Store {
     /// one transaction. Refuses a shard of another schema or model version, a damaged
     /// one, and one whose results conflict with the target's.
     pub fn merge_shard(&mut self, shard: &Path) -> Result<ShardMerge, MergeError> {
-        let name = shard.display().to_string();
-        if !shard.is_file() {
-            return Err(MergeError::Missing(name));
-        }
+        let (name, immutable) = shard_file(shard)?;
         if same_file(shard, self.path()) {
             return Err(MergeError::SelfMerge(name));
         }
@@ -221,10 +224,6 @@ impl Store {
             path: name.clone(),
             source,
         };
-        let immutable = read_immutable(shard).map_err(|detail| MergeError::Unreadable {
-            path: name.clone(),
-            detail,
-        })?;
         let uri = if immutable {
             format!("{}?mode=ro&immutable=1", super::db::file_uri(shard))
         } else {

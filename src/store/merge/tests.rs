@@ -197,19 +197,7 @@ fn merged_rows_equal_a_local_run() {
             _ => "*",
         };
         let q = format!("SELECT {cols} FROM {table} ORDER BY {order}");
-        let rows = |conn: &Connection| -> Vec<String> {
-            let mut stmt = conn.prepare(&q).unwrap();
-            let n = stmt.column_count();
-            stmt.query_map([], |r| {
-                Ok((0..n)
-                    .map(|i| format!("{:?}", r.get_ref(i).unwrap()))
-                    .collect::<Vec<_>>()
-                    .join("|"))
-            })
-            .unwrap()
-            .collect::<Result<_, _>>()
-            .unwrap()
-        };
+        let rows = |conn: &Connection| crate::store::db::dump_rows(conn, &q);
         let (a, b) = (rows(local.conn()), rows(target.conn()));
         assert!(!a.is_empty(), "{table}");
         assert_eq!(a, b, "{table}");
