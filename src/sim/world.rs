@@ -112,8 +112,9 @@ pub struct World {
     // Accumulated loads (zero between steps).
     load: Vec<Load>,
     // Beams.
-    stiffness: Vec<BeamStiffness>,
-    thresholds: Vec<Threshold>,
+    // Per beam its stiffness and its breaking thresholds, in one record: the beam
+    // loop reads them together.
+    stiffness: Vec<(BeamStiffness, Threshold)>,
     broken: Vec<bool>,
     adj_start: Vec<u32>,
     adj: Vec<(u32, u32)>,
@@ -276,8 +277,8 @@ impl World {
                 .beams
                 .iter()
                 .map(|b| BeamStiffness::new(b, params.beam_modulus))
+                .zip(beam_thresholds(disc.beams.len(), params))
                 .collect(),
-            thresholds: beam_thresholds(disc.beams.len(), params),
             broken: vec![false; disc.beams.len()],
             adj_start,
             adj,
@@ -441,13 +442,8 @@ impl World {
         let p = &self.params;
         let eb = p.beam_modulus;
         let gamma = p.beam_damping;
-        let beams = self
-            .disc
-            .beams
-            .iter()
-            .zip(&self.stiffness)
-            .zip(&self.thresholds);
-        for (k, (((b, stiff), th), broken)) in beams.zip(&mut self.broken).enumerate() {
+        let beams = self.disc.beams.iter().zip(&self.stiffness);
+        for (k, ((b, (stiff, th)), broken)) in beams.zip(&mut self.broken).enumerate() {
             if *broken {
                 continue;
             }
@@ -592,7 +588,7 @@ impl World {
                 continue;
             }
             let (ri, rj) = (&self.rec[b.i as usize], &self.rec[b.j as usize]);
-            let load = beam_load(b, &self.stiffness[k], rj.x - ri.x, ri.rot, rj.rot);
+            let load = beam_load(b, &self.stiffness[k].0, rj.x - ri.x, ri.rot, rj.rot);
             e.beams += beam_energy(b, &load, eb);
         }
         for k in 0..self.neighbors.pairs.len() {
