@@ -7,7 +7,7 @@ use std::path::Path;
 use serde_json::{Map, Value};
 
 use super::check::tidy;
-use super::key::job_key;
+use super::key::KeyTemplate;
 use super::spec::{Spec, SpecError, Velocity};
 use crate::sim::{Params, SimError, IMPACT_KEYS};
 
@@ -63,6 +63,7 @@ impl Campaign {
                     let mut at_point = base.clone();
                     // Checked value by value in the spec; applying cannot fail.
                     let _ = at_point.apply(&spec.sweep.model_point(point));
+                    let template = KeyTemplate::new(&at_point);
                     for &v in velocities {
                         let v0 = if is_vn {
                             tidy(v / theta.to_radians().sin())
@@ -96,10 +97,10 @@ impl Campaign {
                                 );
                                 err(section, format!("{reason} (job {at})"))
                             })?;
-                            let key = job_key(&p);
+                            let key = template.job_key(&p);
                             // Distinct sweep values give distinct keys, except when two
                             // v_n at different angles meet on one v0: keep each key once.
-                            if seen.insert(key.clone()) {
+                            if !is_vn || seen.insert(key.clone()) {
                                 jobs.push(Job { key, params: p });
                             }
                         }

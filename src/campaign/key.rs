@@ -16,6 +16,85 @@ pub fn canonical_json(params: &Params) -> String {
     Value::Object(top).to_string()
 }
 
+/// The canonical JSON of parameter sets that differ from one base only in the impact
+/// keys (radius, theta, v0, seed), made without building a JSON tree for each: the
+/// base's text split around those four values, the values printed as serde_json
+/// prints them. Gives the same text as [`canonical_json`] (a test checks), so the
+/// same keys, at a fraction of the cost when a campaign expands into many jobs.
+pub struct KeyTemplate {
+    /// The text between the values; one more than `fields`.
+    pieces: Vec<String>,
+    /// Which impact key each gap holds, in text order.
+    fields: Vec<Impact>,
+}
+
+#[derive(Clone, Copy)]
+enum Impact {
+    Radius,
+    Theta,
+    V0,
+    Seed,
+}
+
+impl KeyTemplate {
+    /// The template of `base` (its impact keys are replaced in every use).
+    pub fn new(base: &Params) -> KeyTemplate {
+        let text = canonical_json(base);
+        let mut gaps: Vec<(usize, usize, Impact)> = [
+            ("\"radius\":", Impact::Radius),
+            ("\"theta\":", Impact::Theta),
+            ("\"v0\":", Impact::V0),
+            ("\"seed\":", Impact::Seed),
+        ]
+        .iter()
+        .filter_map(|&(name, field)| {
+            let start = text.find(name)? + name.len();
+            let len = text[start..].find([',', '}'])?;
+            Some((start, start + len, field))
+        })
+        .collect();
+        gaps.sort_by_key(|g| g.0);
+        let mut pieces = Vec::with_capacity(gaps.len() + 1);
+        let mut at = 0;
+        for &(start, end, _) in &gaps {
+            pieces.push(text[at..start].to_string());
+            at = end;
+        }
+        pieces.push(text[at..].to_string());
+        KeyTemplate {
+            pieces,
+            fields: gaps.iter().map(|g| g.2).collect(),
+        }
+    }
+
+    /// The canonical JSON of the base with `params`' impact keys (every other field
+    /// of `params` must equal the base's).
+    pub fn canonical_json(&self, params: &Params) -> String {
+        let mut out =
+            String::with_capacity(self.pieces.iter().map(String::len).sum::<usize>() + 64);
+        for (i, piece) in self.pieces.iter().enumerate() {
+            out.push_str(piece);
+            if let Some(field) = self.fields.get(i) {
+                let value = match field {
+                    Impact::Radius => Value::from(params.radius),
+                    Impact::Theta => Value::from(params.theta),
+                    Impact::V0 => Value::from(params.v0),
+                    Impact::Seed => Value::from(params.seed),
+                };
+                out.push_str(&value.to_string());
+            }
+        }
+        out
+    }
+
+    /// The key of `params` (see [`KeyTemplate::canonical_json`]).
+    pub fn job_key(&self, params: &Params) -> String {
+        blake3::hash(self.canonical_json(params).as_bytes())
+            .to_hex()
+            .to_string()
+    }
+}
+
 /// The key of the job that runs `params` with this binary's model version.
 pub fn job_key(params: &Params) -> String {
     blake3::hash(canonical_json(params).as_bytes())
@@ -26,6 +105,47 @@ pub fn job_key(params: &Params) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_template_gives_the_canonical_text_of_every_impact() {
+        use rand_chacha::rand_core::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut unit = || (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        for base in [
+            Params::default(),
+            Params {
+                eps_th: 0.0123,
+                weibull_k: 3.0,
+                ..Params::default()
+            },
+        ] {
+            let t = KeyTemplate::new(&base);
+            for i in 0..2_000 {
+                let mut p = base.clone();
+                p.radius = if i % 3 == 0 {
+                    10.0
+                } else {
+                    0.5 + 200.0 * unit()
+                };
+                p.theta = if i % 5 == 0 {
+                    90.0
+                } else {
+                    1.0 + 89.0 * unit()
+                };
+                p.v0 = if i % 7 == 0 {
+                    1e3
+                } else {
+                    (1.0 + 1e5 * unit()) / 3.0
+                };
+                p.seed = if i % 2 == 0 {
+                    i
+                } else {
+                    (unit() * 1e18) as u64
+                };
+                assert_eq!(t.canonical_json(&p), canonical_json(&p), "case {i}");
+            }
+        }
+    }
 
     #[test]
     fn canonical_json_is_sorted_and_round_trips_floats() {

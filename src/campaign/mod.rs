@@ -12,6 +12,6 @@ pub mod spec;
 
 pub use expand::{load, Campaign, Job};
 pub use key::job_key;
-pub use order::{dispatch_order, first_seeds};
+pub use order::{dispatch_indices, dispatch_order, first_seeds};
 pub use partition::{Shard, ShardParseError};
 pub use spec::{ModelAxis, Spec, SpecError, Sweep, Velocity};

@@ -43,13 +43,24 @@ fn cost(job: &Job) -> [f64; 3] {
 
 /// The jobs in dispatch order (see the module docs); ties keep their sweep order.
 pub fn dispatch_order(jobs: &[Job], seeds: &[u64]) -> Vec<Job> {
+    dispatch_indices(jobs, seeds, usize::MAX)
+        .into_iter()
+        .map(|i| jobs[i].clone())
+        .collect()
+}
+
+/// The indices into `jobs` of the jobs of the first `n_seeds` seeds of `seeds`, in
+/// dispatch order (see the module docs); ties keep their sweep order.
+pub fn dispatch_indices(jobs: &[Job], seeds: &[u64], n_seeds: usize) -> Vec<usize> {
     let rank = SeedRank::new(seeds);
     // The sort key of every job, computed once.
     let keys: Vec<(usize, [f64; 3])> = jobs
         .iter()
         .map(|j| (rank.of(j.params.seed), cost(j)))
         .collect();
-    let mut order: Vec<usize> = (0..jobs.len()).collect();
+    let mut order: Vec<usize> = (0..jobs.len())
+        .filter(|&i| n_seeds >= seeds.len() || keys[i].0 < n_seeds)
+        .collect();
     order.sort_by(|&a, &b| {
         let ((ra, ca), (rb, cb)) = (&keys[a], &keys[b]);
         ra.cmp(rb).then_with(|| {
@@ -60,7 +71,7 @@ pub fn dispatch_order(jobs: &[Job], seeds: &[u64]) -> Vec<Job> {
                 .unwrap_or(Ordering::Equal)
         })
     });
-    order.into_iter().map(|i| jobs[i].clone()).collect()
+    order
 }
 
 /// The jobs of the first `n` seeds of `seeds` (all of them when `n` covers the list).

@@ -3,14 +3,15 @@
 //! kill it at any time and run it again.
 
 use std::path::PathBuf;
+use std::sync::Arc;
 
 use anyhow::Context;
 
 use super::ExitError;
 use crate::campaign::{self, Shard};
-use crate::runner::{self, Progress, RunConfig};
+use crate::runner::{self, Backlog, Progress, RunConfig};
 use crate::sim::{simulate, RunOptions};
-use crate::store::{JobState, Store, Worker};
+use crate::store::{JobState, Store, Worker, REGISTER_CHUNK};
 
 /// Arguments of `shatter run`.
 #[derive(Debug, clap::Args)]
@@ -37,12 +38,18 @@ pub struct Args {
 
 /// Runs `shatter run`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let campaign = campaign::load(&args.spec)?;
+    let t0 = std::time::Instant::now();
+    let campaign = Arc::new(campaign::load(&args.spec)?);
+    tracing::debug!(
+        jobs = campaign.jobs.len(),
+        seconds = t0.elapsed().as_secs_f64(),
+        "expanded"
+    );
     let db = args.db.display().to_string();
     let stop = runner::signals::install().context("installing the signal handlers")?;
     let mut store = Store::open(&args.db)?;
-    let new = store
-        .register(&campaign)
+    let complete = store
+        .begin_registration(&campaign)
         .with_context(|| format!("{db}: registering the campaign"))?;
     let me = Worker::current();
     let reclaimed = store
@@ -50,15 +57,52 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .with_context(|| format!("{db}: reclaiming stale jobs"))?;
     let shard = args.shard.unwrap_or(Shard::ALL);
     let seeds = &campaign.spec.sweep.seeds;
-    let chosen = campaign::first_seeds(
+    let order: Vec<usize> = campaign::dispatch_indices(
         &campaign.jobs,
         seeds,
         args.seeds.map_or(seeds.len(), |n| n as usize),
+    )
+    .into_iter()
+    .filter(|&i| shard.contains(&campaign.jobs[i].key))
+    .collect();
+    let jobs: Vec<&campaign::Job> = order.iter().map(|&i| &campaign.jobs[i]).collect();
+
+    // Registration: the jobs to run first, in dispatch order, then the campaign's
+    // others (other shards and seeds). A small campaign is registered before the
+    // first job; a large one after its first chunk, the rest while the workers run.
+    let mut to_register: Vec<usize> = Vec::new();
+    if !complete {
+        let mut chosen = vec![false; campaign.jobs.len()];
+        for &i in &order {
+            chosen[i] = true;
+        }
+        to_register.extend(&order);
+        to_register.extend((0..campaign.jobs.len()).filter(|&i| !chosen[i]));
+    }
+    let now = if to_register.len() <= 40 * REGISTER_CHUNK {
+        to_register.len()
+    } else {
+        4 * REGISTER_CHUNK
+    };
+    let mut new = 0;
+    for chunk in to_register[..now].chunks(REGISTER_CHUNK) {
+        new += store
+            .register_jobs(&campaign, chunk)
+            .with_context(|| format!("{db}: registering the campaign"))?;
+    }
+    let later = to_register.len() - now;
+    tracing::debug!(
+        now,
+        later,
+        seconds = t0.elapsed().as_secs_f64(),
+        "registered"
     );
-    let jobs: Vec<_> = campaign::dispatch_order(&chosen, seeds)
-        .into_iter()
-        .filter(|j| shard.contains(&j.key))
-        .collect();
+    let backlog = (later > 0).then(|| Backlog {
+        campaign: Arc::clone(&campaign),
+        order: to_register[now..].to_vec(),
+        registered: now.min(jobs.len()),
+    });
+
     let keys: Vec<String> = jobs.iter().map(|j| j.key.clone()).collect();
     let retried = if args.retry_failed {
         store
@@ -67,13 +111,22 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     } else {
         0
     };
-    let states = store.states(&keys)?;
-    let count = |s: JobState| states.values().filter(|&&x| x == s).count();
-    let (pending, done, failed) = (
-        count(JobState::Pending),
-        count(JobState::Done),
-        count(JobState::Failed),
-    );
+    drop(keys);
+    // Jobs not linked yet count as to run (they are new, or pending, or done for
+    // another campaign: then the claim skips them).
+    let states = store.campaign_states(&campaign.spec.name)?;
+    let (mut done, mut failed, mut running) = (0, 0, 0);
+    for j in &jobs {
+        match states.get(&j.key) {
+            Some(JobState::Done) => done += 1,
+            Some(JobState::Failed) => failed += 1,
+            Some(JobState::Running) => running += 1,
+            _ => {}
+        }
+    }
+    let pending = jobs.len() - done - failed - running;
+    drop(states);
+    tracing::debug!(seconds = t0.elapsed().as_secs_f64(), "counted");
     let name = &campaign.spec.name;
     let mut subset = Vec::new();
     if let Some(n) = args.seeds.filter(|&n| (n as usize) < seeds.len()) {
@@ -92,8 +145,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             campaign.jobs.len()
         )
     };
+    let registering = if later > 0 {
+        format!(" (registering {later} more while running)")
+    } else {
+        String::new()
+    };
     println!(
-        "campaign {name}: {} jobs{shard_note}, {new} new; {done} done, {pending} to run, {failed} failed{}",
+        "campaign {name}: {} jobs{shard_note}, {new} new{registering}; {done} done, {pending} to run, {failed} failed{}",
         jobs.len(),
         if failed > 0 { " (use --retry-failed to re-run them)" } else { "" }
     );
@@ -114,6 +172,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let summary = runner::run(
         store,
         &jobs,
+        backlog,
         &me,
         &cfg,
         |p| simulate(p, &RunOptions::default()),

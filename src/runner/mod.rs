@@ -9,6 +9,6 @@ pub mod rerun;
 pub mod signals;
 pub mod writer;
 
-pub use pool::{run, Outcome, RunConfig, Summary};
+pub use pool::{run, Backlog, Outcome, RunConfig, Summary};
 pub use progress::{JobEvent, Observer, Progress};
 pub use rerun::rerun;

@@ -3,6 +3,7 @@
 //! request (SIGINT/SIGTERM) it stops dispatching and returns its in-flight jobs to
 //! pending; the simulations still running are abandoned with the process.
 
+use std::borrow::Borrow;
 use std::collections::{HashMap, HashSet};
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -13,6 +14,7 @@ use std::time::{Duration, Instant};
 use thiserror::Error;
 
 use super::progress::{JobEvent, Observer};
+pub use super::writer::Backlog;
 pub use super::writer::Outcome;
 use super::writer::{Request, Stored, Writer};
 use crate::campaign::Job;
@@ -88,10 +90,15 @@ pub(crate) fn panic_message(payload: &(dyn std::any::Any + Send)) -> String {
 }
 
 /// Runs the pending ones of `jobs` (in order) with `sim` until none is left or `stop`
-/// is set, storing every outcome in `store`.
-pub fn run<F>(
+/// is set, storing every outcome in `store`. With a `backlog`, only the first
+/// `backlog.registered` of `jobs` are registered yet: the writer registers the rest
+/// (and the campaign's other jobs) while the workers run, and finishes it before
+/// returning unless stopped.
+#[allow(clippy::too_many_arguments)]
+pub fn run<F, J>(
     store: Store,
-    jobs: &[Job],
+    jobs: &[J],
+    backlog: Option<Backlog>,
     me: &Worker,
     cfg: &RunConfig,
     sim: F,
@@ -100,6 +107,7 @@ pub fn run<F>(
 ) -> Result<Summary, RunError>
 where
     F: Fn(&Params) -> Result<RunResult, SimError> + Send + Sync + 'static,
+    J: Borrow<Job>,
 {
     let start = Instant::now();
     let threads = cfg.threads.max(1);
@@ -108,16 +116,22 @@ where
         .thread_name(|i| format!("shatter-worker-{i}"))
         .build()?;
     let sim = Arc::new(sim);
-    let params: HashMap<&str, &Params> = jobs.iter().map(|j| (j.key.as_str(), &j.params)).collect();
+    let params: HashMap<&str, &Params> = jobs
+        .iter()
+        .map(|j| (j.borrow().key.as_str(), &j.borrow().params))
+        .collect();
 
     let writer = Writer {
         store,
         me: me.clone(),
         lease: cfg.lease,
         renew_every: cfg.renew_every,
-        candidates: jobs.iter().map(|j| j.key.clone()).collect(),
+        candidates: jobs.iter().map(|j| j.borrow().key.clone()).collect(),
         cursor: 0,
         claim_seconds: 0.0,
+        backlog,
+        backlog_next: 0,
+        register_seconds: 0.0,
     };
     let (to_writer, requests) = channel::<Request>();
     let (events_tx, events) = channel::<Stored>();
@@ -239,7 +253,8 @@ where
             }
         }
     }
-    let _ = to_writer.send(Request::Shutdown);
+    let finish = failure.is_none() && !summary.interrupted;
+    let _ = to_writer.send(Request::Shutdown { finish });
     match writer_thread.join() {
         Ok(w) => summary.claim_seconds = w.claim_seconds,
         Err(_) => failure = failure.or(Some(RunError::WriterGone)),
@@ -313,6 +328,7 @@ mod tests {
         let s = run(
             store,
             &c.jobs,
+            None,
             &Worker::current(),
             &cfg,
             sim,
@@ -332,6 +348,7 @@ mod tests {
         let s = run(
             store,
             &c.jobs,
+            None,
             &Worker::current(),
             &cfg,
             fake_ok,
@@ -347,6 +364,7 @@ mod tests {
         let s = run(
             store,
             &c.jobs,
+            None,
             &Worker::current(),
             &cfg,
             fake_ok,
@@ -385,6 +403,7 @@ mod tests {
         let s = run(
             store,
             &c.jobs,
+            None,
             &Worker::current(),
             &cfg,
             sim,
@@ -438,6 +457,7 @@ mod tests {
         let s = run(
             store,
             &c.jobs,
+            None,
             &Worker::current(),
             &cfg,
             sim,

@@ -14,6 +14,12 @@ use rusqlite::{params, OptionalExtension, Transaction};
 use super::db::{Store, StoreError};
 use crate::campaign::Campaign;
 
+/// Jobs linked per registration transaction. `run` registers a campaign of up to 40
+/// chunks before its first job; a larger one starts after its first four, and the
+/// writer links the rest, a chunk at a time, while the workers run (a stored result
+/// or a claim waits for at most one chunk).
+pub const REGISTER_CHUNK: usize = 500;
+
 /// SQL expression for "now" as an ISO 8601 UTC timestamp with milliseconds.
 pub(crate) const NOW: &str = "strftime('%Y-%m-%dT%H:%M:%fZ', 'now')";
 
@@ -95,7 +101,7 @@ pub struct CampaignCounts {
 }
 
 /// Seconds since the Unix epoch.
-pub(crate) fn unix_now() -> f64 {
+pub fn unix_now() -> f64 {
     SystemTime::now()
         .duration_since(UNIX_EPOCH)
         .map_or(0.0, |d| d.as_secs_f64())
@@ -147,15 +153,100 @@ pub fn pid_alive(pid: u32) -> bool {
     }
 }
 
+/// A job marked `running`: see [`Store::running_jobs`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunningJob {
+    /// The campaign it is linked to.
+    pub campaign: String,
+    /// Job key.
+    pub key: String,
+    /// Disc radius, cm.
+    pub radius: f64,
+    /// Impact angle, degrees.
+    pub theta: f64,
+    /// Impact speed, cm/s.
+    pub v0: f64,
+    /// Lattice seed.
+    pub seed: i64,
+    /// Host of the claim.
+    pub host: Option<String>,
+    /// Process id of the claim.
+    pub pid: Option<i64>,
+    /// When it started (ISO 8601, UTC).
+    pub started_at: Option<String>,
+    /// Unix time, s, until which the claim holds unless renewed.
+    pub lease_until: Option<f64>,
+}
+
+impl RunningJob {
+    /// Why the claim is dead, if it is: its lease has expired, or its process is
+    /// gone from this host (`here`). `now` is Unix time, s.
+    pub fn stale(&self, here: &str, now: f64) -> Option<&'static str> {
+        if self.lease_until.is_none_or(|t| t < now) {
+            Some("stale: lease expired")
+        } else if self.host.as_deref() == Some(here)
+            && !self
+                .pid
+                .and_then(|p| u32::try_from(p).ok())
+                .is_some_and(pid_alive)
+        {
+            Some("stale: process gone")
+        } else {
+            None
+        }
+    }
+}
+
+/// Mean wall time of the done jobs of one disc size: see
+/// [`Store::wall_seconds_by_size`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct WallTimes {
+    /// Disc radius, cm.
+    pub radius: f64,
+    /// Polygon size, cm.
+    pub polygon_size: f64,
+    /// Mean wall time, s.
+    pub mean_seconds: f64,
+    /// How many done jobs.
+    pub jobs: usize,
+}
+
 impl Store {
-    /// Registers `campaign`: creates or updates its row, inserts its jobs that the
-    /// store lacks (as `pending`) and links exactly its jobs to it. A name already used
-    /// with a different model is refused. Returns how many jobs were new.
+    /// Registers `campaign` in one go: [`Store::begin_registration`], then
+    /// [`Store::register_jobs`] over all its jobs in chunks of [`REGISTER_CHUNK`].
+    /// Returns how many jobs were new.
     pub fn register(&mut self, campaign: &Campaign) -> Result<usize, StoreError> {
+        if self.begin_registration(campaign)? {
+            return Ok(0);
+        }
+        let all: Vec<usize> = (0..campaign.jobs.len()).collect();
+        let mut new = 0;
+        for chunk in all.chunks(REGISTER_CHUNK) {
+            new += self.register_jobs(campaign, chunk)?;
+        }
+        Ok(new)
+    }
+
+    /// The first step of registering `campaign`: refuses a name already used with a
+    /// different model, creates or updates the campaign's row, and unlinks the jobs
+    /// its spec no longer has. Returns true when every job of the campaign is already
+    /// linked to it (the same spec registered before, by this model version): then
+    /// there is nothing more to do. Otherwise the jobs are to be linked with
+    /// [`Store::register_jobs`], in as many transactions as the caller likes, so that
+    /// a campaign of a million jobs can start running after its first chunk.
+    pub fn begin_registration(&mut self, campaign: &Campaign) -> Result<bool, StoreError> {
         let path = self.path_str();
+        let name = &campaign.spec.name;
         let tx = self.conn.transaction()?;
         check_conflict(&tx, campaign, &path)?;
         let spec_json = serde_json::to_string(&campaign.spec).unwrap_or_default();
+        let old_spec: Option<String> = tx
+            .query_row(
+                "SELECT spec_json FROM campaigns WHERE name = ?1",
+                [name],
+                |r| r.get(0),
+            )
+            .optional()?;
         tx.execute(
             &format!(
                 "INSERT INTO campaigns (name, description, spec_file, spec_json, model_json, created_at, updated_at)
@@ -164,28 +255,84 @@ impl Store {
                      spec_json = ?4, updated_at = {NOW}"
             ),
             params![
-                campaign.spec.name,
+                name,
                 campaign.spec.description,
                 campaign.file,
                 spec_json,
                 campaign.model_json
             ],
         )?;
-        tx.execute(
-            "DELETE FROM campaign_jobs WHERE campaign = ?1",
-            [&campaign.spec.name],
+        let n = campaign.jobs.len();
+        let linked: i64 = tx.query_row(
+            "SELECT count(*) FROM campaign_jobs WHERE campaign = ?1",
+            [name],
+            |r| r.get(0),
         )?;
+        // The same spec expands to the same jobs, but a new model version gives them
+        // new keys: sample three positions to tell.
+        let complete =
+            old_spec.as_deref() == Some(spec_json.as_str()) && linked == n as i64 && n > 0 && {
+                let mut stmt = tx.prepare(
+                    "SELECT key FROM campaign_jobs WHERE campaign = ?1 AND position = ?2",
+                )?;
+                let mut same = true;
+                for i in [0, n / 2, n - 1] {
+                    let key: Option<String> = stmt
+                        .query_row(params![name, i as i64], |r| r.get(0))
+                        .optional()?;
+                    same &= key.as_deref() == Some(campaign.jobs[i].key.as_str());
+                }
+                same
+            };
+        if !complete && linked > 0 {
+            // Unlink what the spec no longer has (a sweep made smaller, a new model
+            // version): one pass over the stored links against the sorted keys.
+            let mut keys: Vec<&str> = campaign.jobs.iter().map(|j| j.key.as_str()).collect();
+            keys.sort_unstable();
+            let stale: Vec<String> = {
+                let mut stmt = tx.prepare("SELECT key FROM campaign_jobs WHERE campaign = ?1")?;
+                let rows = stmt.query_map([name], |r| r.get::<_, String>(0))?;
+                let mut stale = Vec::new();
+                for key in rows {
+                    let key = key?;
+                    if keys.binary_search(&key.as_str()).is_err() {
+                        stale.push(key);
+                    }
+                }
+                stale
+            };
+            let mut unlink =
+                tx.prepare("DELETE FROM campaign_jobs WHERE campaign = ?1 AND key = ?2")?;
+            for key in &stale {
+                unlink.execute(params![name, key])?;
+            }
+        }
+        tx.commit()?;
+        Ok(complete)
+    }
+
+    /// Links the jobs `campaign.jobs[i]` for each `i` of `indices` to the campaign
+    /// (at sweep position `i`), inserting those the store lacks as `pending`, in one
+    /// transaction. Idempotent. Returns how many jobs were new.
+    pub fn register_jobs(
+        &mut self,
+        campaign: &Campaign,
+        indices: &[usize],
+    ) -> Result<usize, StoreError> {
+        let tx = self.conn.transaction()?;
         let mut new = 0;
         {
-            let mut insert_job = tx.prepare(&format!(
+            let mut insert_job = tx.prepare_cached(&format!(
                 "INSERT OR IGNORE INTO jobs
                      (key, model_version, radius, v0, theta, seed, vn, params_json, created_at)
                  VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, {NOW})"
             ))?;
-            let mut link = tx.prepare(
-                "INSERT INTO campaign_jobs (campaign, key, position) VALUES (?1, ?2, ?3)",
+            let mut link = tx.prepare_cached(
+                "INSERT INTO campaign_jobs (campaign, key, position) VALUES (?1, ?2, ?3)
+                 ON CONFLICT (campaign, key) DO UPDATE SET position = excluded.position",
             )?;
-            for (i, job) in campaign.jobs.iter().enumerate() {
+            for &i in indices {
+                let job = &campaign.jobs[i];
                 let p = &job.params;
                 new += insert_job.execute(params![
                     job.key,
@@ -202,6 +349,25 @@ impl Store {
         }
         tx.commit()?;
         Ok(new)
+    }
+
+    /// The state of every job linked to campaign `name`, in one pass.
+    pub fn campaign_states(&self, name: &str) -> Result<HashMap<String, JobState>, StoreError> {
+        let mut stmt = self.conn.prepare(
+            "SELECT j.key, j.status FROM campaign_jobs c JOIN jobs j USING (key)
+             WHERE c.campaign = ?1",
+        )?;
+        let rows = stmt.query_map([name], |r| {
+            Ok((r.get::<_, String>(0)?, r.get::<_, String>(1)?))
+        })?;
+        let mut out = HashMap::new();
+        for row in rows {
+            let (key, status) = row?;
+            if let Some(state) = JobState::parse(&status) {
+                out.insert(key, state);
+            }
+        }
+        Ok(out)
     }
 
     /// Refuses `campaign` if its name is taken by a different model (read only).
@@ -266,6 +432,53 @@ impl Store {
         }
         tx.commit()?;
         Ok(stale.len())
+    }
+
+    /// The jobs marked `running` (of campaign `name`, or of every campaign), with
+    /// what tells whether their claims are alive, in sweep order.
+    pub fn running_jobs(&self, name: Option<&str>) -> Result<Vec<RunningJob>, StoreError> {
+        let mut stmt = self.conn.prepare(
+            "SELECT c.campaign, j.key, j.radius, j.theta, j.v0, j.seed, j.host, j.pid,
+                    j.started_at, j.lease_until
+             FROM jobs j JOIN campaign_jobs c ON c.key = j.key
+             WHERE j.status = 'running' AND (?1 IS NULL OR c.campaign = ?1)
+             ORDER BY c.campaign, c.position",
+        )?;
+        let rows = stmt.query_map([name], |r| {
+            Ok(RunningJob {
+                campaign: r.get(0)?,
+                key: r.get(1)?,
+                radius: r.get(2)?,
+                theta: r.get(3)?,
+                v0: r.get(4)?,
+                seed: r.get(5)?,
+                host: r.get(6)?,
+                pid: r.get(7)?,
+                started_at: r.get(8)?,
+                lease_until: r.get(9)?,
+            })
+        })?;
+        Ok(rows.collect::<Result<_, _>>()?)
+    }
+
+    /// Mean wall time, s, of the done jobs of each (radius, polygon size), over the
+    /// whole store: what `plan` estimates the time of new jobs from.
+    pub fn wall_seconds_by_size(&self) -> Result<Vec<WallTimes>, StoreError> {
+        let mut stmt = self.conn.prepare(
+            "SELECT j.radius, json_extract(j.params_json, '$.polygon_size') AS a,
+                    avg(j.wall_seconds), count(*)
+             FROM jobs j WHERE j.status = 'done' AND j.wall_seconds IS NOT NULL
+             GROUP BY j.radius, a ORDER BY j.radius, a",
+        )?;
+        let rows = stmt.query_map([], |r| {
+            Ok(WallTimes {
+                radius: r.get(0)?,
+                polygon_size: r.get::<_, Option<f64>>(1)?.unwrap_or(f64::NAN),
+                mean_seconds: r.get(2)?,
+                jobs: r.get::<_, i64>(3)? as usize,
+            })
+        })?;
+        Ok(rows.collect::<Result<_, _>>()?)
     }
 
     /// Returns the `failed` jobs among `keys` to `pending`. Returns how many.
@@ -442,6 +655,58 @@ mod tests {
             pid,
             code_version: "x".into(),
         }
+    }
+
+    /// Links of `name` as (position, key), in position order.
+    fn links(s: &Store, name: &str) -> Vec<(i64, String)> {
+        let mut stmt = s
+            .conn
+            .prepare(
+                "SELECT position, key FROM campaign_jobs WHERE campaign = ?1 ORDER BY position",
+            )
+            .unwrap();
+        stmt.query_map([name], |r| Ok((r.get(0)?, r.get(1)?)))
+            .unwrap()
+            .map(Result::unwrap)
+            .collect()
+    }
+
+    #[test]
+    fn a_registration_in_chunks_resumes_and_shrinks() {
+        let (_d, mut s) = store();
+        let c = campaign(&SPEC.replace("seeds = 2", "seeds = 3"));
+        // Stopped after the first chunk: the campaign is not complete, and the next
+        // registration links the rest.
+        assert!(!s.begin_registration(&c).unwrap());
+        assert_eq!(s.register_jobs(&c, &[4, 0]).unwrap(), 2);
+        assert!(!s.begin_registration(&c).unwrap());
+        assert_eq!(s.register_jobs(&c, &[0, 1, 2, 3, 4, 5]).unwrap(), 4);
+        assert!(s.begin_registration(&c).unwrap());
+        let expect: Vec<(i64, String)> = c
+            .jobs
+            .iter()
+            .enumerate()
+            .map(|(i, j)| (i as i64, j.key.clone()))
+            .collect();
+        assert_eq!(links(&s, "t"), expect);
+        // Fewer seeds: the jobs of seed 3 are unlinked (they stay in the store), and
+        // the positions follow the new sweep.
+        let c2 = campaign(SPEC);
+        assert!(!s.begin_registration(&c2).unwrap());
+        assert_eq!(s.register(&c2).unwrap(), 0);
+        let expect: Vec<(i64, String)> = c2
+            .jobs
+            .iter()
+            .enumerate()
+            .map(|(i, j)| (i as i64, j.key.clone()))
+            .collect();
+        assert_eq!(links(&s, "t"), expect);
+        assert!(s.begin_registration(&c2).unwrap());
+        let jobs: i64 = s
+            .conn
+            .query_row("SELECT count(*) FROM jobs", [], |r| r.get(0))
+            .unwrap();
+        assert_eq!(jobs, 6);
     }
 
     #[test]

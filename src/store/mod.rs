@@ -12,4 +12,6 @@ pub mod read;
 pub mod results;
 
 pub use db::{schema_version, Store, StoreError, SCHEMA_VERSION};
-pub use jobs::{CampaignCounts, JobState, Worker};
+pub use jobs::{
+    host_name, unix_now, CampaignCounts, JobState, RunningJob, WallTimes, Worker, REGISTER_CHUNK,
+};

@@ -86,3 +86,95 @@ fn seeds_option_runs_the_first_seeds_and_leaves_the_rest_pending() {
     let err = String::from_utf8_lossy(&bad.stderr);
     assert!(err.contains("--seeds"), "{err}");
 }
+
+/// A campaign too large to register before the first job (issue 19, item 2): `run`
+/// starts after the first chunk and links the rest while the workers run, so jobs
+/// start before the last job is registered; at the end every job is linked, at its
+/// sweep position, and the jobs not run are pending.
+#[test]
+fn a_large_campaign_starts_before_it_is_fully_registered() {
+    let d = Dir::new();
+    let v0: Vec<f64> = (0..25).map(|i| 300.0 + 10.0 * f64::from(i)).collect();
+    d.write("big.toml", &tiny_spec("big", &v0, 1000));
+    let out = d.ok(&["run", "big.toml", "--seeds", "1", "--jobs", "1"]);
+    let first = out.lines().next().unwrap_or_default();
+    assert!(
+        first.starts_with("campaign big: 25 jobs (first 1 of 1000 seeds: 25 of 25000), 2000 new (registering 23000 more while running)"),
+        "{first}"
+    );
+    let conn = db(&d.path("shatter.sqlite"));
+    assert_eq!(int(&conn, "SELECT count(*) FROM campaign_jobs"), 25_000);
+    assert_eq!(
+        int(
+            &conn,
+            "SELECT count(DISTINCT position) FROM campaign_jobs WHERE position BETWEEN 0 AND 24999"
+        ),
+        25_000
+    );
+    assert_eq!(
+        int(&conn, "SELECT count(*) FROM jobs WHERE status = 'done'"),
+        25
+    );
+    assert_eq!(
+        int(&conn, "SELECT count(*) FROM jobs WHERE status = 'pending'"),
+        24_975
+    );
+    // The first job started before the last job was registered.
+    assert_eq!(
+        int(
+            &conn,
+            "SELECT (SELECT min(started_at) FROM jobs WHERE status = 'done')
+                  < (SELECT max(created_at) FROM jobs)"
+        ),
+        1
+    );
+    // Every linked job is the one the spec puts at that position: the same links as
+    // `plan` expects (nothing new), and a second run finds nothing to register.
+    let plan = d.ok(&["plan", "big.toml"]);
+    assert!(
+        plan.contains("25 done, 24975 pending, 0 running, 0 failed; 0 new"),
+        "{plan}"
+    );
+    let again = d.ok(&["run", "big.toml", "--seeds", "1"]);
+    assert!(
+        again.starts_with(
+            "campaign big: 25 jobs (first 1 of 1000 seeds: 25 of 25000), 0 new; 25 done, 0 to run"
+        ),
+        "{again}"
+    );
+    check_consistent(&d.path("shatter.sqlite"));
+}
+
+/// `plan` of an extended sweep lists the new jobs first and estimates their time from
+/// the stored wall times of the done ones (issue 15, item 12).
+#[test]
+fn plan_shows_new_jobs_first_with_an_estimate() {
+    let d = Dir::new();
+    let v0 = [300.0, 600.0, 900.0];
+    d.write("e.toml", &tiny_spec("e", &v0, 1));
+    let before = d.ok(&["plan", "e.toml"]);
+    assert!(
+        before.contains("estimate: 3 job(s) to run; no done job of the same polygon size"),
+        "{before}"
+    );
+    d.ok(&["run", "e.toml"]);
+    d.write("e.toml", &tiny_spec("e", &v0, 2));
+    let plan = d.ok(&["plan", "e.toml", "--show", "4"]);
+    assert!(
+        plan.contains("3 done, 0 pending, 0 running, 0 failed; 3 new"),
+        "{plan}"
+    );
+    assert!(plan.contains("estimate: 3 job(s) to run, about "), "{plan}");
+    assert!(
+        plan.contains("(from the mean wall times of done jobs of the same size)"),
+        "{plan}"
+    );
+    let status: Vec<&str> = plan
+        .lines()
+        .skip_while(|l| !l.starts_with("key "))
+        .skip(2)
+        .take(4)
+        .map(|l| l.split_whitespace().last().unwrap())
+        .collect();
+    assert_eq!(status, ["new", "new", "new", "done"], "{plan}");
+}
