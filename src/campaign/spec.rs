@@ -339,7 +339,10 @@ fn check_model(ctx: &Ctx, m: &Map<String, Value>) -> Result<Map<String, Value>, 
         p.apply(&one).map_err(|e| match e {
             SimError::UnknownKey(_) => ctx.err(
                 key,
-                "unknown model parameter (see `shatter simulate --help` for the keys)",
+                format!(
+                    "unknown model parameter{} (`shatter params` lists them)",
+                    crate::sim::did_you_mean(k)
+                ),
             ),
             SimError::InvalidParam { reason, .. } => ctx.err(key, reason),
             other => ctx.err(key, other.to_string()),
@@ -364,8 +367,12 @@ fn check_model_axis(
         return Err(ctx.err(
             key,
             format!(
-                "unknown key: neither an impact axis ({}) nor a model parameter (see `shatter simulate --help` for the keys)",
-                IMPACT_AXES.join(", ")
+                "unknown key: neither an impact axis ({}) nor a model parameter{} (`shatter params` lists them)",
+                IMPACT_AXES.join(", "),
+                IMPACT_AXES
+                    .iter()
+                    .find(|a| strsim::jaro_winkler(k, a) >= 0.8)
+                    .map_or_else(|| crate::sim::did_you_mean(k), |a| format!("; did you mean `{a}`?")),
             ),
         ));
     };

@@ -10,6 +10,7 @@ use crate::store::Store;
 
 mod export;
 mod merge;
+mod params;
 mod plan;
 mod query;
 mod report;
@@ -54,6 +55,8 @@ enum Command {
     Slurm(slurm::Args),
     /// Re-run a sample of a campaign's done jobs and compare with the store, bit for bit.
     Verify(verify::Args),
+    /// List every model parameter: unit, default, allowed range, description.
+    Params(params::Args),
 }
 
 /// An error that carries its own exit code (e.g. an interrupted run).
@@ -82,6 +85,7 @@ pub fn main() -> ExitCode {
         Command::Export(a) => export::run(a),
         Command::Slurm(a) => slurm::run(a),
         Command::Verify(a) => verify::run(a),
+        Command::Params(a) => params::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -119,6 +123,54 @@ pub(crate) fn open_read_only(db: &Path) -> anyhow::Result<Store> {
         eprintln!("note: {note}");
     }
     Ok(store)
+}
+
+/// Refuses, before any work, an output file `path` (named by option `what`) whose
+/// folder does not exist or cannot be written.
+pub(crate) fn check_output_file(path: &Path, what: &str) -> anyhow::Result<()> {
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        anyhow::bail!(
+            "{what} {}: the folder {} does not exist",
+            path.display(),
+            dir.display()
+        );
+    }
+    if path.is_dir() {
+        anyhow::bail!("{what} {}: is a folder, not a file", path.display());
+    }
+    probe_write(dir).map_err(|e| {
+        anyhow::anyhow!(
+            "{what} {}: cannot write in {}: {e}",
+            path.display(),
+            dir.display()
+        )
+    })
+}
+
+/// Creates the output folder `dir` (named by option `what`) if needed and checks that
+/// it can be written, before any work.
+pub(crate) fn prepare_output_dir(dir: &Path, what: &str) -> anyhow::Result<()> {
+    if dir.exists() && !dir.is_dir() {
+        anyhow::bail!("{what} {}: exists and is not a folder", dir.display());
+    }
+    std::fs::create_dir_all(dir)
+        .map_err(|e| anyhow::anyhow!("{what} {}: cannot create the folder: {e}", dir.display()))?;
+    probe_write(dir)
+        .map_err(|e| anyhow::anyhow!("{what} {}: cannot write in it: {e}", dir.display()))
+}
+
+/// Creates and removes a small file in `dir`.
+fn probe_write(dir: &Path) -> std::io::Result<()> {
+    let probe = dir.join(format!(".shatter-write-probe-{}", std::process::id()));
+    std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(&probe)?;
+    std::fs::remove_file(&probe)
 }
 
 /// What to tell the user after SQLite's "database or disk is full": committed

@@ -8,7 +8,7 @@ use anyhow::Context;
 
 use super::query::{print_table, Cell};
 use crate::campaign;
-use crate::store::JobState;
+use crate::store::{JobState, WallTimes};
 
 /// Arguments of `shatter plan`.
 #[derive(Debug, clap::Args)]
@@ -28,12 +28,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let campaign = campaign::load(&args.spec)?;
     let db = args.db.display().to_string();
     let keys: Vec<String> = campaign.jobs.iter().map(|j| j.key.clone()).collect();
-    let states = if args.db.exists() {
+    let (states, walls) = if args.db.exists() {
         let mut store = super::open_read_only(&args.db)?;
         store.check_campaign(&campaign)?;
-        store
+        let states = store
             .states(&keys)
-            .with_context(|| format!("{db}: reading jobs"))?
+            .with_context(|| format!("{db}: reading jobs"))?;
+        let walls = store
+            .wall_seconds_by_size()
+            .with_context(|| format!("{db}: reading wall times"))?;
+        (states, walls)
     } else {
         Default::default()
     };
@@ -58,6 +62,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         count(JobState::Failed),
         keys.len() - states.len()
     );
+    println!("{}", estimate(&campaign.jobs, &states, &walls));
     print_axes(&spec.sweep);
     let swept: Vec<&str> = spec.sweep.model.iter().map(|a| a.key.as_str()).collect();
     let mut header: Vec<String> = ["key", "radius", "theta", "v0", "vn", "seed"]
@@ -65,9 +70,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .to_vec();
     header.extend(swept.iter().map(|k| k.to_string()));
     header.push("status".into());
-    let rows: Vec<Vec<Cell>> = campaign
-        .jobs
-        .iter()
+    // New jobs first (what an extended sweep adds), then pending, failed, running and
+    // done ones; each group in sweep order.
+    let rank = |j: &campaign::Job| match states.get(&j.key) {
+        None => 0,
+        Some(JobState::Pending) => 1,
+        Some(JobState::Failed) => 2,
+        Some(JobState::Running) => 3,
+        Some(JobState::Done) => 4,
+    };
+    let mut listed: Vec<&campaign::Job> = campaign.jobs.iter().collect();
+    listed.sort_by_key(|j| rank(j));
+    let rows: Vec<Vec<Cell>> = listed
+        .into_iter()
         .take(args.show)
         .map(|j| {
             let p = &j.params;
@@ -104,6 +119,81 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// The estimated time of the jobs still to run, from the mean wall time of the
+/// store's done jobs of the same radius and polygon size; a size without any is
+/// scaled from the nearest measured one of the same polygon size as (R / R')^3 (the
+/// polygon count grows as R^2, the duration of the impact as R), and said so.
+fn estimate(
+    jobs: &[campaign::Job],
+    states: &std::collections::HashMap<String, JobState>,
+    walls: &[WallTimes],
+) -> String {
+    let todo: Vec<&campaign::Job> = jobs
+        .iter()
+        .filter(|j| !matches!(states.get(&j.key), Some(JobState::Done)))
+        .collect();
+    if todo.is_empty() {
+        return "estimate: nothing left to run".into();
+    }
+    let (mut seconds, mut scaled, mut unknown) = (0.0, 0usize, 0usize);
+    for j in &todo {
+        let p = &j.params;
+        let same_a: Vec<&WallTimes> = walls
+            .iter()
+            .filter(|w| w.polygon_size == p.polygon_size)
+            .collect();
+        if let Some(w) = same_a.iter().find(|w| w.radius == p.radius) {
+            seconds += w.mean_seconds;
+        } else if let Some(w) = same_a.iter().min_by(|a, b| {
+            (a.radius.ln() - p.radius.ln())
+                .abs()
+                .total_cmp(&(b.radius.ln() - p.radius.ln()).abs())
+        }) {
+            seconds += w.mean_seconds * (p.radius / w.radius).powi(3);
+            scaled += 1;
+        } else {
+            unknown += 1;
+        }
+    }
+    let n = todo.len();
+    if unknown == n {
+        return format!(
+            "estimate: {n} job(s) to run; no done job of the same polygon size in the database to estimate from"
+        );
+    }
+    let mut notes = Vec::new();
+    if scaled > 0 {
+        notes.push(format!(
+            "{scaled} scaled as R^3 from the nearest radius measured"
+        ));
+    }
+    if unknown > 0 {
+        notes.push(format!("{unknown} without any estimate"));
+    }
+    let cores = std::thread::available_parallelism().map_or(1, |c| c.get());
+    format!(
+        "estimate: {n} job(s) to run, about {} of one core, {} with --jobs {cores} (from the mean wall times of done jobs of the same size{})",
+        duration(seconds),
+        duration(seconds / cores as f64),
+        if notes.is_empty() {
+            String::new()
+        } else {
+            format!("; {}", notes.join(", "))
+        }
+    )
+}
+
+/// A duration for people: seconds, minutes or hours.
+fn duration(s: f64) -> String {
+    if s < 90.0 {
+        format!("{s:.0} s")
+    } else if s < 5400.0 {
+        format!("{:.1} min", s / 60.0)
+    } else {
+        format!("{:.1} h", s / 3600.0)
+    }
 }
 
 /// One line per axis of the sweep: its name, its number of values and the values.

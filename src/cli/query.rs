@@ -327,6 +327,27 @@ enum Stop {
 }
 
 /// Runs `shatter query`.
+/// The refusal of a statement that would change the database.
+fn write_refused(db: &str) -> anyhow::Error {
+    anyhow::anyhow!(
+        "{db}: `query` is read-only by design and runs only statements that read (SELECT, WITH, EXPLAIN, PRAGMAs such as table_info); to change the database use the sqlite3 shell: sqlite3 {db}"
+    )
+}
+
+/// Whether SQLite refused `e` because the read-only connection would have written
+/// (`attempt to write a readonly database`, or the I/O error a journal-mode change
+/// on a read-only connection gives).
+fn is_write_attempt(e: &anyhow::Error) -> bool {
+    use rusqlite::ErrorCode;
+    e.chain().any(|c| {
+        matches!(
+            c.downcast_ref::<rusqlite::Error>(),
+            Some(rusqlite::Error::SqliteFailure(f, _))
+                if f.code == ErrorCode::ReadOnly || f.code == ErrorCode::SystemIoFailure
+        )
+    })
+}
+
 pub fn run(args: Args) -> anyhow::Result<()> {
     let db = args.db.display().to_string();
     if !(args.timeout >= 0.0 && args.timeout.is_finite()) {
@@ -375,10 +396,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         }
     })?;
     if !stmt.readonly() {
-        anyhow::bail!(
-            "{db}: query: this statement would write (the database is opened read-only; \
-             only statements that read are run, e.g. SELECT, WITH, EXPLAIN)"
-        );
+        return Err(write_refused(&db));
     }
     let header: Vec<String> = stmt.column_names().map(|s| s.to_string()).collect();
     let n = header.len();
@@ -408,6 +426,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             return Ok(()); // the reader went away (`| head`): nothing more to say
         }
         let _ = sink.finish(false);
+        if is_write_attempt(&e) {
+            return Err(write_refused(&db));
+        }
         let printed = sink.rows;
         let stop = *why.lock().unwrap_or_else(|e| e.into_inner());
         return Err(match stop {

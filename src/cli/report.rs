@@ -27,6 +27,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let dir = args
         .out
         .unwrap_or_else(|| PathBuf::from("reports").join(&args.campaign));
+    super::prepare_output_dir(&dir, "--out")?;
     let s = write_report(
         store.conn(),
         &args.campaign,

@@ -22,15 +22,16 @@ pub struct Args {
     #[arg(long, allow_negative_numbers = true)]
     radius: Option<f64>,
     /// Impact speed v0, cm/s [default: 250].
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_negative_numbers = true, alias = "velocity")]
     v0: Option<f64>,
     /// Impact angle to the horizontal, degrees, in (0, 90] [default: 90].
     #[arg(long, allow_negative_numbers = true)]
     theta: Option<f64>,
-    /// Seed of the random lattice [default: 1].
-    #[arg(long)]
+    /// Seed of the random lattice, an integer >= 0 [default: 1].
+    #[arg(long, allow_negative_numbers = true, value_parser = parse_seed)]
     seed: Option<u64>,
-    /// Set any parameter, e.g. `--set eps_th=0.004` (repeatable).
+    /// Set any parameter, e.g. `--set eps_th=0.004` (repeatable; `shatter params`
+    /// lists the keys with units, defaults and ranges).
     #[arg(long = "set", value_name = "KEY=VALUE")]
     set: Vec<String>,
     /// Accept a time step above the stability bound.
@@ -64,6 +65,16 @@ pub struct Args {
     /// frames) [default: 100].
     #[arg(long, value_name = "N", requires = "vtk", value_parser = clap::value_parser!(u64).range(1..))]
     vtk_every: Option<u64>,
+}
+
+/// A seed: an integer in 0..=2^64-1; a negative one gets a clear refusal rather
+/// than clap's "unexpected argument".
+fn parse_seed(s: &str) -> Result<u64, String> {
+    match s.trim().parse::<i128>() {
+        Ok(n) if n < 0 => Err(format!("must be zero or positive, got {n}")),
+        Ok(n) => u64::try_from(n).map_err(|_| format!("must be at most {}, got {n}", u64::MAX)),
+        Err(_) => Err(format!("{s:?} is not an integer")),
+    }
 }
 
 /// The parameters of stored job `prefix` in `db`, with a warning on stderr when this
@@ -139,6 +150,16 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .find(|t| !(t.is_finite() && **t >= 0.0))
     {
         bail!("--snapshots: {t} is not a time >= 0 s");
+    }
+    // Every output place is checked before the run, not after it.
+    if let Some(f) = &args.picture {
+        super::check_output_file(f, "--picture")?;
+    }
+    if let Some(d) = &args.picture_dir {
+        super::prepare_output_dir(d, "--picture-dir")?;
+    }
+    if let Some(d) = &args.vtk {
+        super::prepare_output_dir(d, "--vtk")?;
     }
     let disc = if args.picture.is_some() || args.picture_dir.is_some() || args.vtk.is_some() {
         Some(sim::Disc::build(&params)?)

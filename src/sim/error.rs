@@ -7,7 +7,7 @@ use thiserror::Error;
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum SimError {
     /// A parameter key that does not exist.
-    #[error("unknown parameter `{0}` (see `shatter simulate --help` for the keys)")]
+    #[error("unknown parameter `{0}`{hint} (`shatter params` lists them)", hint = super::did_you_mean(.0))]
     UnknownKey(String),
     /// A parameter value outside its range or of the wrong type.
     #[error("parameter `{key}`: {reason}")]

@@ -14,6 +14,7 @@ mod fragments;
 mod integrator;
 mod neighbors;
 mod observe;
+mod param_docs;
 mod params;
 #[cfg(test)]
 mod physics_tests;
@@ -25,6 +26,7 @@ pub use disc::{Beam, Disc, Polygon};
 pub use error::SimError;
 pub use fragments::label_fragments;
 pub use observe::{Break, Fragment, RunOptions, RunResult, Sample, Snapshot, StopReason};
+pub use param_docs::{did_you_mean, param_doc, suggest_key, ParamDoc, PARAM_DOCS};
 pub use params::{Integrator, Params, IMPACT_KEYS, MODEL_VERSION};
 pub use strength::{beam_thresholds, weibull_cdf, Threshold};
 pub use world::{simulate, simulate_frames, stable_dt, Energies, FrameHook, World};

@@ -23,6 +23,26 @@ pub enum Integrator {
     Verlet,
 }
 
+impl Integrator {
+    /// The largest `dt_factor` (omega_max dt) at which the scheme is stable, with
+    /// margin: about 0.45 for Gear's corrector; for Verlet half the harmonic limit 2,
+    /// since omega_max is a per-polygon estimate of the disc's highest frequency.
+    pub fn max_dt_factor(self) -> f64 {
+        match self {
+            Integrator::Gear => 0.45,
+            Integrator::Verlet => 1.0,
+        }
+    }
+
+    /// The scheme's key value (`gear`, `verlet`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Integrator::Gear => "gear",
+            Integrator::Verlet => "verlet",
+        }
+    }
+}
+
 /// All parameters of one run. Every field is a key; see the module docs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -88,9 +108,10 @@ pub struct Params {
     /// Safety factor of the automatic time step: dt = dt_factor / omega_max, with
     /// omega_max the largest polygon frequency sqrt(k / m) (k: the sum of the
     /// stiffnesses acting on it) or its rotational analogue (default: 0.3; Gear's
-    /// corrector is stable to about 0.45).
+    /// corrector is stable to about 0.45; a factor above
+    /// [`Integrator::max_dt_factor`] is refused unless `force`).
     pub dt_factor: f64,
-    /// Accept a `dt` above the stability bound (default: false).
+    /// Accept a `dt` or `dt_factor` above the stability bound (default: false).
     pub force: bool,
     /// The run stops once no beam has broken for this long, s; 0 = 6 R / c with
     /// c = sqrt(E_b / rho) (default: 0).
@@ -267,6 +288,17 @@ impl Params {
             if !(x.is_finite() && x >= 0.0) {
                 return err(k, format!("must be zero or positive, got {x}"));
             }
+        }
+        let stable = self.integrator.max_dt_factor();
+        if self.dt_factor > stable && !self.force {
+            return err(
+                "dt_factor",
+                format!(
+                    "{} is above the stability bound of the {} integrator (about {stable}); set force = true (simulate --force) to run anyway",
+                    self.dt_factor,
+                    self.integrator.name()
+                ),
+            );
         }
         if !(self.theta > 0.0 && self.theta <= 90.0) {
             return err(

@@ -107,3 +107,140 @@ fn missing_spec_file_is_one_line() {
     );
     assert!(!d.path("shatter.sqlite").exists());
 }
+
+/// The first-hour errors of issue 15: each is one line that says what is wrong and
+/// what to do, and comes before any work.
+#[test]
+fn command_line_mistakes_get_early_clear_errors() {
+    let d = Dir::new();
+    let refused = |args: &[&str], want: &str| {
+        let out = d.run(args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_ne!(out.status.code(), Some(0), "{args:?}: {stderr}");
+        assert!(stderr.contains(want), "{args:?}: {stderr:?} lacks {want:?}");
+        assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
+        assert!(out.stdout.is_empty(), "{args:?}: nothing simulated");
+    };
+    refused(
+        &["simulate", "--seed", "-1"],
+        "--seed <SEED>': must be zero or positive, got -1",
+    );
+    refused(
+        &["simulate", "--set", "eps_t=0.01"],
+        "unknown parameter `eps_t`; did you mean `eps_th`? (`shatter params` lists them)",
+    );
+    refused(
+        &["simulate", "--radius", "5", "--set", "dt_factor=1.5"],
+        "1.5 is above the stability bound of the gear integrator (about 0.45)",
+    );
+    refused(
+        &[
+            "simulate",
+            "--radius",
+            "20",
+            "--v0",
+            "400",
+            "--picture",
+            "/nonexistent/dir/x.svg",
+        ],
+        "--picture /nonexistent/dir/x.svg: the folder /nonexistent/dir does not exist",
+    );
+    d.write("f", "a file");
+    refused(
+        &[
+            "simulate",
+            "--radius",
+            "20",
+            "--picture-dir",
+            "f/snaps",
+            "--snapshots",
+            "0.001",
+        ],
+        "--picture-dir f/snaps: cannot create the folder",
+    );
+    d.write("s.toml", &tiny_spec("s", &[300.0], 1));
+    d.ok(&["run", "s.toml"]);
+    refused(
+        &["report", "s", "--out", "f"],
+        "--out f: exists and is not a folder",
+    );
+    refused(
+        &["query", "DELETE FROM jobs"],
+        "`query` is read-only by design and runs only statements that read",
+    );
+    refused(
+        &["query", "PRAGMA journal_mode=DELETE"],
+        "to change the database use the sqlite3 shell",
+    );
+    // `--force` accepts a factor above the bound.
+    let out = d.run(&[
+        "simulate",
+        "--radius",
+        "3",
+        "--set",
+        "polygon_size=1",
+        "--set",
+        "dt_factor=0.6",
+        "--force",
+    ]);
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
+/// `shatter params` lists every model key with unit, default, range and a line of
+/// description, as a table and as JSON.
+#[test]
+fn params_lists_every_key() {
+    let d = Dir::new();
+    let table = d.ok(&["params"]);
+    let row = table
+        .lines()
+        .find(|l| l.starts_with("eps_th "))
+        .expect("an eps_th row");
+    assert!(
+        row.contains("0.022") && row.contains("> 0") && row.contains("breaking threshold"),
+        "{row}"
+    );
+    let json: serde_json::Value =
+        serde_json::from_str(&d.ok(&["params", "--format", "json"])).unwrap();
+    let rows = json.as_array().unwrap();
+    let simulated: serde_json::Value = serde_json::from_str(&d.ok(&[
+        "simulate",
+        "--radius",
+        "3",
+        "--set",
+        "polygon_size=1",
+        "--json",
+    ]))
+    .unwrap();
+    let keys: Vec<&str> = rows.iter().map(|r| r["key"].as_str().unwrap()).collect();
+    let mut want: Vec<&str> = simulated["params"]
+        .as_object()
+        .unwrap()
+        .keys()
+        .map(String::as_str)
+        .collect();
+    let mut got = keys.clone();
+    got.sort_unstable();
+    want.sort_unstable();
+    assert_eq!(got, want);
+    let dt = rows.iter().find(|r| r["key"] == "dt_factor").unwrap();
+    assert_eq!(dt["default"], 0.3);
+    assert_eq!(dt["unit"], "-");
+    // `--velocity` is understood as `--v0`.
+    let v = d.ok(&[
+        "simulate",
+        "--radius",
+        "3",
+        "--set",
+        "polygon_size=1",
+        "--velocity",
+        "321",
+        "--json",
+    ]);
+    assert!(v.contains("\"v0\":321.0"), "{}", &v[..200.min(v.len())]);
+}

@@ -121,3 +121,47 @@ fn done_so_far(path: &std::path::Path) -> i64 {
     })
     .unwrap_or(0)
 }
+
+/// Jobs left `running` by a killed process show as stale in `status` (issue 15,
+/// item 13), and the next `run` returns them to pending.
+#[test]
+fn status_marks_the_jobs_of_a_dead_process_stale() {
+    let d = Dir::new();
+    let spec = "name = \"slow\"\n[model]\npolygon_size = 1.0\n[sweep]\nradius = [12.0]\nv0 = [400.0, 500.0]\ntheta = [90.0]\nseeds = 1\n";
+    d.write("slow.toml", spec);
+    let path = d.path("shatter.sqlite");
+    let mut child = bin()
+        .args(["run", "slow.toml", "--jobs", "2"])
+        .current_dir(d.path("."))
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let give_up = Instant::now() + Duration::from_secs(60);
+    while Instant::now() < give_up
+        && !(path.exists()
+            && rusqlite::Connection::open(&path)
+                .and_then(|c| {
+                    c.query_row(
+                        "SELECT count(*) FROM jobs WHERE status = 'running'",
+                        [],
+                        |r| r.get::<_, i64>(0),
+                    )
+                })
+                .is_ok_and(|n| n == 2))
+    {
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    child.kill().unwrap(); // SIGKILL: the claims stay behind
+    child.wait().unwrap();
+    let c = db(&path);
+    let running = int(&c, "SELECT count(*) FROM jobs WHERE status = 'running'");
+    assert_eq!(running, 2, "the run finished before it was killed");
+    let status = d.ok(&["status", "slow"]);
+    assert_eq!(status.matches("stale: process gone").count(), 2, "{status}");
+    assert!(status.contains("2 stale job(s)"), "{status}");
+    let line = status.lines().find(|l| l.starts_with("slow ")).unwrap();
+    let cells: Vec<&str> = line.split_whitespace().collect();
+    // jobs, pending, running, stale, done, failed
+    assert_eq!(&cells[1..7], ["2", "0", "0", "2", "0", "0"], "{status}");
+}

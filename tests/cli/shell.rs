@@ -72,3 +72,54 @@ fn stock_sqlite3_shell_runs_the_readme_queries() {
         .unwrap();
     assert_eq!(String::from_utf8_lossy(&out.stdout), "3\n4\n");
 }
+
+/// The README's demo command writes only files that git ignores, so a new user's
+/// checkout stays clean after it (issue 15, item 4): its database (the default
+/// `shatter.sqlite`, with its `-wal` and `-shm`) and its report folder.
+#[test]
+fn the_readme_demo_writes_only_ignored_files() {
+    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let readme = std::fs::read_to_string(root.join("README.md")).unwrap();
+    let demo = readme
+        .lines()
+        .find(|l| l.starts_with("cargo run --release -- run campaigns/demo.toml"))
+        .expect("the demo command in README.md");
+    let out = demo
+        .split("--out ")
+        .nth(1)
+        .and_then(|s| s.split_whitespace().next())
+        .expect("the demo's report goes to an --out folder");
+    assert!(
+        !demo.contains("--db"),
+        "the demo uses the default database: {demo}"
+    );
+    if !root.join(".git").exists() {
+        println!(
+            "skipped the git check: {} is not a git checkout",
+            root.display()
+        );
+        return;
+    }
+    let files = [
+        "shatter.sqlite".to_string(),
+        "shatter.sqlite-wal".to_string(),
+        "shatter.sqlite-shm".to_string(),
+        format!("{out}/report.md"),
+        format!("{out}/fits.json"),
+        format!("{out}/m_max.svg"),
+    ];
+    // `git check-ignore` exits 0 if any of its paths is ignored: one path a call.
+    for f in &files {
+        let ok = Command::new("git")
+            .arg("-C")
+            .arg(&root)
+            .args(["check-ignore", "--no-index", "-q", f])
+            .status()
+            .expect("git")
+            .success();
+        assert!(
+            ok,
+            "{f} is not ignored by git: the demo would dirty the checkout"
+        );
+    }
+}
