@@ -311,10 +311,26 @@ fn scripts_run_by_hand_match_a_local_run() {
             out.to_str().unwrap(),
             "--cpus-per-task",
             "2",
+            "--account",
+            "phys",
+            "--sbatch-arg=--constraint=avx2",
         ],
         dir,
     );
     assert!(printed.contains("12 jobs in 4 task(s)"), "{printed}");
+    assert!(printed.contains("balanced by expected cost"), "{printed}");
+    // The tasks run a copy of the binary in --out, with the options passed through.
+    let copy = out.join("shatter");
+    assert!(copy.is_file(), "{printed}");
+    let array = std::fs::read_to_string(out.join("array.sbatch")).unwrap();
+    assert!(
+        array.contains(&format!("exec '{}' run", copy.display())),
+        "{array}"
+    );
+    assert!(
+        array.contains("#SBATCH --account=phys\n#SBATCH --constraint=avx2\n"),
+        "{array}"
+    );
     assert!(!merged.exists(), "nothing merged without the jobs");
     // As Slurm runs them, from another directory.
     let elsewhere = tempfile::tempdir().unwrap();

@@ -13,5 +13,5 @@ pub mod spec;
 pub use expand::{load, Campaign, Job};
 pub use key::job_key;
 pub use order::{dispatch_indices, dispatch_order, first_seeds};
-pub use partition::{Shard, ShardParseError};
+pub use partition::{balanced_shards, job_cost, Shard, ShardParseError};
 pub use spec::{ModelAxis, Spec, SpecError, Sweep, Velocity};

@@ -1,10 +1,17 @@
-//! Partitions of a campaign's jobs into shards, `K/N` (1 <= K <= N): a job belongs to
-//! shard `1 + h mod N`, where `h` is the first 8 bytes (little endian) of the blake3
-//! hash of its key. A pure function of the key, so every process, host and version
-//! of `shatter` agrees on it; `shatter slurm` and `shatter merge` rely on that.
+//! Partitions of a campaign's jobs into shards, `K/N` (1 <= K <= N). `run --shard K/N`
+//! and `shatter slurm` use [`balanced_shards`]: the jobs, costliest first, each go to
+//! the shard with the least expected cost so far (the longest-processing-time rule),
+//! with a job's cost taken as (R / a)^3 (the polygon count grows as R^2, the duration
+//! of the impact as R). It depends only on the expanded campaign, so every process
+//! that expands the same spec agrees on it. [`Shard::of_key`] is the plain partition
+//! by key hash, for sets of jobs that are not one campaign.
 
+use std::cmp::Reverse;
+use std::collections::BinaryHeap;
 use std::fmt;
 use std::str::FromStr;
+
+use super::Job;
 
 use thiserror::Error;
 
@@ -63,6 +70,37 @@ impl Shard {
     }
 }
 
+/// The shard (1-based) of each of `jobs` in a partition into `count` shards balanced
+/// by expected cost (see the module docs). Ties go by job key, then to the lowest
+/// shard, so the result is the same on every machine.
+pub fn balanced_shards(jobs: &[Job], count: u32) -> Vec<u32> {
+    let count = count.max(1);
+    let mut order: Vec<usize> = (0..jobs.len()).collect();
+    let cost: Vec<f64> = jobs.iter().map(job_cost).collect();
+    order.sort_by(|&a, &b| {
+        cost[b]
+            .total_cmp(&cost[a])
+            .then_with(|| jobs[a].key.cmp(&jobs[b].key))
+    });
+    // (load, shard) in a min-heap; loads are non-negative, so their bits order them.
+    let mut heap: BinaryHeap<Reverse<(u64, u32)>> =
+        (1..=count).map(|k| Reverse((0f64.to_bits(), k))).collect();
+    let mut shard = vec![0; jobs.len()];
+    for i in order {
+        let Some(Reverse((load, k))) = heap.pop() else {
+            break;
+        };
+        shard[i] = k;
+        heap.push(Reverse(((f64::from_bits(load) + cost[i]).to_bits(), k)));
+    }
+    shard
+}
+
+/// The expected cost of a job, in units of one polygon-radius cubed: (R / a)^3.
+pub fn job_cost(job: &Job) -> f64 {
+    (job.params.radius / job.params.polygon_size).powi(3)
+}
+
 impl FromStr for Shard {
     type Err = ShardParseError;
 
@@ -93,6 +131,35 @@ impl FromStr for Shard {
 impl fmt::Display for Shard {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         write!(f, "{}/{}", self.index, self.count)
+    }
+}
+
+#[cfg(test)]
+mod balance_tests {
+    use super::*;
+    use crate::campaign::{Campaign, Spec};
+
+    #[test]
+    fn shards_of_a_mixed_campaign_have_about_equal_cost() {
+        let text = "name = \"b\"\n[sweep]\nradius = [5.0, 10.0, 20.0]\nv0 = [100.0, 200.0, 300.0, 400.0, 500.0]\ntheta = [90.0]\nseeds = 3\n";
+        let spec = Spec::parse(text, std::path::Path::new("b.toml")).unwrap();
+        let c = Campaign::new("b.toml".into(), spec).unwrap();
+        let shards = balanced_shards(&c.jobs, 4);
+        assert_eq!(shards, balanced_shards(&c.jobs, 4), "deterministic");
+        let mut load = [0.0; 4];
+        let mut jobs = [0; 4];
+        for (j, &k) in c.jobs.iter().zip(&shards) {
+            load[k as usize - 1] += job_cost(j);
+            jobs[k as usize - 1] += 1;
+        }
+        let (lo, hi) = load
+            .iter()
+            .fold((f64::MAX, 0.0f64), |(lo, hi), &x| (lo.min(x), hi.max(x)));
+        // 15 jobs of cost 8000 dominate: the shards get 4, 4, 4 and 3 of them, and
+        // the 1000s and 125s fill the gaps (the total is 136 875).
+        assert!(hi / lo < 1.1, "{load:?}");
+        assert_eq!(jobs.iter().sum::<usize>(), 45);
+        assert!(shards.iter().all(|&k| (1..=4).contains(&k)));
     }
 }
 

@@ -330,7 +330,7 @@ enum Stop {
 /// The refusal of a statement that would change the database.
 fn write_refused(db: &str) -> anyhow::Error {
     anyhow::anyhow!(
-        "{db}: `query` is read-only by design and runs only statements that read (SELECT, WITH, EXPLAIN, PRAGMAs such as table_info); to change the database use the sqlite3 shell: sqlite3 {db}"
+        "{db}: query: this statement would write, and `query` is read-only by design: it runs only statements that read (SELECT, WITH, EXPLAIN, PRAGMAs such as table_info); to change the database use the sqlite3 shell: sqlite3 {db}"
     )
 }
 

@@ -24,7 +24,8 @@ pub struct Args {
     /// Worker threads (default: all cores).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     pub jobs: Option<u32>,
-    /// Run only shard K of N (1 <= K <= N), a partition by job key.
+    /// Run only shard K of N (1 <= K <= N): a partition of the campaign's jobs into N
+    /// parts of about equal expected cost.
     #[arg(long, value_name = "K/N")]
     pub shard: Option<Shard>,
     /// Run only the jobs of the spec's first N seeds (the others stay pending for a
@@ -63,8 +64,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         args.seeds.map_or(seeds.len(), |n| n as usize),
     )
     .into_iter()
-    .filter(|&i| shard.contains(&campaign.jobs[i].key))
     .collect();
+    // The shards are balanced by expected cost over the whole campaign.
+    let order: Vec<usize> = if shard.count > 1 {
+        let of = campaign::balanced_shards(&campaign.jobs, shard.count);
+        order
+            .into_iter()
+            .filter(|&i| of[i] == shard.index)
+            .collect()
+    } else {
+        order
+    };
     let jobs: Vec<&campaign::Job> = order.iter().map(|&i| &campaign.jobs[i]).collect();
 
     // Registration: the jobs to run first, in dispatch order, then the campaign's

@@ -13,7 +13,7 @@ use std::process::Command;
 
 use anyhow::{bail, Context};
 
-use crate::campaign::{self, Shard};
+use crate::campaign;
 use crate::store::Store;
 
 /// Arguments of `shatter slurm`.
@@ -39,6 +39,19 @@ pub struct Args {
     /// CPUs per task; each task runs that many worker threads.
     #[arg(long, value_name = "C", default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=4096))]
     pub cpus_per_task: u32,
+    /// Slurm account to charge (`#SBATCH --account`).
+    #[arg(long, value_name = "A", value_parser = parse_word)]
+    pub account: Option<String>,
+    /// Quality of service (`#SBATCH --qos`).
+    #[arg(long, value_name = "Q", value_parser = parse_word)]
+    pub qos: Option<String>,
+    /// Memory per task, in Slurm's format (`#SBATCH --mem`, e.g. 4G).
+    #[arg(long, value_name = "M", value_parser = parse_word)]
+    pub mem: Option<String>,
+    /// Any other sbatch option for both scripts, as `--name=value` (repeatable), e.g.
+    /// `--sbatch-arg=--constraint=avx2`.
+    #[arg(long, value_name = "--OPT=VALUE", value_parser = parse_sbatch_arg, allow_hyphen_values = true)]
+    pub sbatch_arg: Vec<String>,
     /// Submit the array and the merge with `sbatch` and print their job ids.
     #[arg(long)]
     pub submit: bool,
@@ -57,6 +70,8 @@ struct Plan {
     partition: Option<String>,
     /// `--time`, checked.
     time: Option<String>,
+    /// Further `#SBATCH` options (`--account=...`, ...), checked.
+    extra: Vec<String>,
     /// This `shatter` binary.
     bin: PathBuf,
     /// The spec file.
@@ -101,9 +116,17 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         cpus: args.cpus_per_task,
         partition: args.partition.clone(),
         time: args.time.clone(),
-        bin: std::env::current_exe()
-            .and_then(|p| p.canonicalize())
-            .context("finding this shatter binary")?,
+        extra: args
+            .account
+            .iter()
+            .map(|a| format!("--account={a}"))
+            .chain(args.qos.iter().map(|q| format!("--qos={q}")))
+            .chain(args.mem.iter().map(|m| format!("--mem={m}")))
+            .chain(args.sbatch_arg.iter().cloned())
+            .collect(),
+        // The tasks run a copy of this binary in --out, so that rebuilding the
+        // checkout while they wait does not change what they run.
+        bin: out.join("shatter"),
         spec: args
             .spec
             .canonicalize()
@@ -113,22 +136,39 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         name,
     };
     plan.check_paths()?;
+    super::prepare_output_dir(&plan.out, "--out")?;
+    let me = std::env::current_exe()
+        .and_then(|p| p.canonicalize())
+        .context("finding this shatter binary")?;
+    copy_binary(&me, &plan.bin)?;
 
+    // The same balanced partition that `run --shard K/N` makes.
+    let shard_of = campaign::balanced_shards(&campaign.jobs, plan.tasks);
     let mut per_task = vec![0usize; plan.tasks as usize];
-    for job in &campaign.jobs {
-        per_task[Shard::of_key(&job.key, plan.tasks) as usize - 1] += 1;
+    let mut cost = vec![0.0f64; plan.tasks as usize];
+    for (job, &k) in campaign.jobs.iter().zip(&shard_of) {
+        per_task[k as usize - 1] += 1;
+        cost[k as usize - 1] += campaign::job_cost(job);
     }
     let (lo, hi) = (
         per_task.iter().min().copied().unwrap_or(0),
         per_task.iter().max().copied().unwrap_or(0),
     );
+    let (cost_lo, cost_hi) = cost
+        .iter()
+        .fold((f64::MAX, 0.0f64), |(a, b), &c| (a.min(c), b.max(c)));
     let existing = plan.write()?;
     println!(
-        "campaign {}: {} jobs in {} task(s) ({lo} to {hi} per task), {} CPU(s) each",
+        "campaign {}: {} jobs in {} task(s) ({lo} to {hi} per task, balanced by expected cost R^3: the costliest task {:.0} % above the cheapest), {} CPU(s) each",
         plan.name,
         campaign.jobs.len(),
         plan.tasks,
+        if cost_lo > 0.0 { 100.0 * (cost_hi / cost_lo - 1.0) } else { 0.0 },
         plan.cpus
+    );
+    println!(
+        "the tasks run {}, a copy of this binary (rebuilding the checkout does not change what they run)",
+        plan.bin.display()
     );
     if lo == 0 {
         println!("note: some tasks have no jobs (more tasks than jobs, or an uneven split)");
@@ -224,6 +264,9 @@ impl Plan {
         }
         if let Some(t) = &self.time {
             s.push_str(&format!("#SBATCH --time={t}\n"));
+        }
+        for o in &self.extra {
+            s.push_str(&format!("#SBATCH {o}\n"));
         }
         s
     }
@@ -380,6 +423,45 @@ fn parse_job_id(out: &str) -> Option<String> {
 }
 
 /// `--partition`: one or more comma-separated names of `A-Z a-z 0-9 _ . -`.
+/// One value of an `#SBATCH` option: printable, without white space or quotes.
+fn parse_word(s: &str) -> Result<String, String> {
+    if !s.is_empty()
+        && s.chars()
+            .all(|c| c.is_ascii_graphic() && !"\"'\\`$".contains(c))
+    {
+        Ok(s.to_string())
+    } else {
+        Err("expected one word of printable characters, without white space, quotes, `$` or backslashes".into())
+    }
+}
+
+/// A whole sbatch option, `--name=value` or `--flag`.
+fn parse_sbatch_arg(s: &str) -> Result<String, String> {
+    let name = s
+        .strip_prefix("--")
+        .map(|r| r.split('=').next().unwrap_or(""))
+        .unwrap_or("");
+    if name.is_empty() || !name.bytes().all(|b| b.is_ascii_alphanumeric() || b == b'-') {
+        return Err(format!(
+            "{s:?}: expected an sbatch option such as --constraint=avx2"
+        ));
+    }
+    if [
+        "array",
+        "output",
+        "error",
+        "job-name",
+        "dependency",
+        "cpus-per-task",
+        "ntasks",
+    ]
+    .contains(&name)
+    {
+        return Err(format!("{s:?}: `shatter slurm` sets --{name} itself"));
+    }
+    parse_word(s)
+}
+
 fn parse_partition(s: &str) -> Result<String, String> {
     let ok = |p: &str| {
         !p.is_empty()
@@ -419,6 +501,19 @@ fn parse_time(s: &str) -> Result<String, String> {
     }
 }
 
+/// Copies the binary `from` to `to` through a temporary file and a rename, so that a
+/// task already running the old copy keeps it.
+fn copy_binary(from: &Path, to: &Path) -> anyhow::Result<()> {
+    if to.canonicalize().is_ok_and(|t| t == from) {
+        return Ok(()); // run from the copy itself
+    }
+    let tmp = to.with_extension("tmp");
+    std::fs::copy(from, &tmp)
+        .with_context(|| format!("copying {} to {}", from.display(), tmp.display()))?;
+    std::fs::rename(&tmp, to).with_context(|| format!("{}: writing", to.display()))?;
+    make_executable(to)
+}
+
 /// `path` as one shell word (single-quoted).
 fn sh_quote(path: &Path) -> String {
     format!("'{}'", path.to_string_lossy().replace('\'', "'\\''"))
@@ -435,6 +530,7 @@ mod tests {
             cpus: 2,
             partition: Some("short".into()),
             time: Some("0:30:00".into()),
+            extra: vec!["--account=phys".into(), "--constraint=avx2".into()],
             bin: "/opt/shatter/bin/shatter".into(),
             spec: "/home/u/it's here/demo.toml".into(),
             out: "/scratch/u/slurm/demo".into(),
@@ -451,6 +547,7 @@ mod tests {
             "#SBATCH --cpus-per-task=2\n",
             "#SBATCH --partition=short\n",
             "#SBATCH --time=0:30:00\n",
+            "#SBATCH --account=phys\n#SBATCH --constraint=avx2\n",
             "#SBATCH --output=/scratch/u/slurm/demo/logs/task-%A_%a.out\n",
             "k=${SLURM_ARRAY_TASK_ID:?",
             "exec '/opt/shatter/bin/shatter' run '/home/u/it'\\''s here/demo.toml' --shard \"$k/4\" --db '/scratch/u/slurm/demo/shards'/\"$k\".sqlite --jobs 2\n",
@@ -467,6 +564,7 @@ mod tests {
         let p = Plan {
             partition: None,
             time: None,
+            extra: vec![],
             ..plan()
         };
         let m = p.merge_script();

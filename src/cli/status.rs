@@ -45,9 +45,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         "jobs",
         "pending",
         "running",
-        "stale",
         "done",
         "failed",
+        "stale",
         "description",
     ]
     .map(String::from);
@@ -60,9 +60,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 Cell::Int(c.total as i64),
                 Cell::Int(c.pending as i64),
                 Cell::Int((c.running - stale) as i64),
-                Cell::Int(stale as i64),
                 Cell::Int(c.done as i64),
                 Cell::Int(c.failed as i64),
+                Cell::Int(stale as i64),
                 Cell::Text(c.description.clone()),
             ]
         })

@@ -166,7 +166,7 @@ fn command_line_mistakes_get_early_clear_errors() {
     );
     refused(
         &["query", "DELETE FROM jobs"],
-        "`query` is read-only by design and runs only statements that read",
+        "`query` is read-only by design: it runs only statements that read",
     );
     refused(
         &["query", "PRAGMA journal_mode=DELETE"],

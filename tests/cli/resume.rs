@@ -162,6 +162,6 @@ fn status_marks_the_jobs_of_a_dead_process_stale() {
     assert!(status.contains("2 stale job(s)"), "{status}");
     let line = status.lines().find(|l| l.starts_with("slow ")).unwrap();
     let cells: Vec<&str> = line.split_whitespace().collect();
-    // jobs, pending, running, stale, done, failed
-    assert_eq!(&cells[1..7], ["2", "0", "0", "2", "0", "0"], "{status}");
+    // jobs, pending, running, done, failed, stale
+    assert_eq!(&cells[1..7], ["2", "0", "0", "0", "0", "2"], "{status}");
 }
