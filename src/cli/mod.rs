@@ -14,6 +14,7 @@ mod plan;
 mod query;
 mod report;
 mod run;
+mod serve;
 mod simulate;
 mod slurm;
 mod status;
@@ -54,6 +55,8 @@ enum Command {
     Slurm(slurm::Args),
     /// Re-run a sample of a campaign's done jobs and compare with the store, bit for bit.
     Verify(verify::Args),
+    /// Serve a read-only web view of the store: progress, plots, runs.
+    Serve(serve::Args),
 }
 
 /// An error that carries its own exit code (e.g. an interrupted run).
@@ -82,6 +85,7 @@ pub fn main() -> ExitCode {
         Command::Export(a) => export::run(a),
         Command::Slurm(a) => slurm::run(a),
         Command::Verify(a) => verify::run(a),
+        Command::Serve(a) => serve::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -1,9 +1,11 @@
 //! The SQLite result store: opening with the pragmas and migrations ([`db`]),
 //! registering campaigns and claiming jobs ([`jobs`]), writing results ([`results`]),
-//! reading single jobs back ([`read`]), merging shards ([`merge`]) and exporting a
-//! campaign into a compact file ([`export`]). The schema is the SQL interface users
-//! query (`migrations/`, docs/ARCHITECTURE.md "Store").
+//! reading single jobs back ([`read`]), what the dashboard shows ([`dashboard`]),
+//! merging shards ([`merge`]) and exporting a campaign into a compact file
+//! ([`export`]). The schema is the SQL interface users query (`migrations/`,
+//! docs/ARCHITECTURE.md "Store").
 
+pub mod dashboard;
 pub mod db;
 pub mod export;
 pub mod jobs;
