@@ -113,7 +113,7 @@ function logTicks(lo, hi) {
 // spec: { title, xlabel, ylabel, xlog, ylog, series: [{ label, points: [[x, y, err]] }],
 //         markers: [{ x, label, colour }] }
 function plot(spec) {
-  const W = 440, H = 290, L = 62, R = 12, T = 26, B = 42;
+  const W = 400, H = 280, L = 62, R = 12, T = 26, B = 42;
   const ok = (x, log) => Number.isFinite(x) && (!log || x > 0);
   const series = spec.series.map(s => ({
     ...s,
