@@ -9,7 +9,9 @@ use crate::serve::{parse_bind, Server};
 /// Arguments of `shatter serve`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The database (opened read-only).
+    /// The database (opened read-only), or a folder of databases: the shards of a
+    /// Slurm array (`shatter slurm`'s DIR/shards), each job shown as it stands in
+    /// the shard that runs it.
     #[arg(long, default_value = "shatter.sqlite")]
     pub db: PathBuf,
     /// Address and port to listen on. Loopback by default; any other address (e.g.

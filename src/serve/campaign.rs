@@ -13,14 +13,14 @@ use super::overview::progress_json;
 use super::pages::{esc, layout};
 use super::reply::Reply;
 use super::routes::{known_campaign, Failure};
-use crate::store::Store;
+use super::sources::Sources;
 
 fn stat(s: &Stat) -> Value {
     json!([s.mean, s.se])
 }
 
 /// The campaign's page (404 for an unknown campaign).
-pub fn page(store: &Store, name: &str) -> Result<Reply, Failure> {
+pub fn page(store: &Sources, name: &str) -> Result<Reply, Failure> {
     known_campaign(store, name, false)?;
     let body = format!(
         r#"<p class="crumbs"><a href="/">campaigns</a> / {n}</p>
@@ -49,10 +49,10 @@ pub fn page(store: &Store, name: &str) -> Result<Reply, Failure> {
 }
 
 /// The campaign's progress, JSON (404 for an unknown campaign).
-pub fn progress(store: &Store, name: &str) -> Result<Reply, Failure> {
+pub fn progress(store: &Sources, name: &str) -> Result<Reply, Failure> {
     known_campaign(store, name, true)?;
-    let counts = store.counts(Some(name))?;
-    let Some(c) = counts.first() else {
+    let counts = store.counts()?;
+    let Some(c) = counts.iter().find(|c| c.name == name) else {
         return Err(Failure::Reply(Reply::error(
             404,
             &format!("no campaign named `{name}`"),
@@ -64,10 +64,10 @@ pub fn progress(store: &Store, name: &str) -> Result<Reply, Failure> {
 
 /// The campaign's plot data, estimates and grid table, JSON (404 for an unknown
 /// campaign).
-pub fn data(store: &Store, name: &str) -> Result<Reply, Failure> {
+pub fn data(store: &Sources, name: &str) -> Result<Reply, Failure> {
     known_campaign(store, name, true)?;
     let runs = store.campaign_runs(name)?;
-    let masses: BTreeMap<String, Vec<f64>> = store.campaign_masses(name)?.into_iter().collect();
+    let masses: BTreeMap<String, Vec<f64>> = store.campaign_masses(name)?;
     let groups: Vec<Value> = group_estimates(&runs, |k| masses.get(k).map(Vec::as_slice))
         .iter()
         .map(|g| {

@@ -6,6 +6,9 @@
 //! from what is stored (nothing is simulated again). The pages poll JSON routes and
 //! update themselves.
 //!
+//! It reads one database, or a folder of them: the shards of a running Slurm array
+//! ([`sources`]).
+//!
 //! Read-only by construction: every connection is opened with
 //! [`Store::open_read_only`](crate::store::Store::open_read_only) and only `GET` and
 //! `HEAD` are served. It reads while a `run` writes (WAL). The server
@@ -22,7 +25,9 @@ pub mod reply;
 pub mod routes;
 pub mod run;
 pub mod server;
+pub mod sources;
 
 pub use error::ServeError;
 pub use reply::Reply;
 pub use server::{parse_bind, Server};
+pub use sources::Sources;

@@ -12,7 +12,8 @@ use serde_json::{json, Value};
 
 use super::pages;
 use super::reply::Reply;
-use crate::store::{CampaignCounts, Store, StoreError};
+use super::sources::Sources;
+use crate::store::{CampaignCounts, StoreError};
 
 /// The throughput window (s).
 pub const WINDOW_S: f64 = 600.0;
@@ -21,7 +22,7 @@ pub const WINDOW_S: f64 = 600.0;
 pub const LIST_LIMIT: usize = 50;
 
 /// One campaign's progress: counts, throughput, ETA, running and failed jobs.
-pub fn progress_json(store: &Store, c: &CampaignCounts) -> Result<Value, StoreError> {
+pub fn progress_json(store: &Sources, c: &CampaignCounts) -> Result<Value, StoreError> {
     let t = store.throughput(&c.name, WINDOW_S)?;
     let left = c.pending + c.running;
     let rate = t.rate();
@@ -76,14 +77,14 @@ pub fn progress_json(store: &Store, c: &CampaignCounts) -> Result<Value, StoreEr
 }
 
 /// Every campaign's progress, with the database and the time.
-pub fn json(store: &Store) -> Result<Value, StoreError> {
+pub fn json(store: &Sources) -> Result<Value, StoreError> {
     let campaigns = store
-        .counts(None)?
+        .counts()?
         .iter()
         .map(|c| progress_json(store, c))
         .collect::<Result<Vec<_>, _>>()?;
     Ok(json!({
-        "db": store.path().display().to_string(),
+        "db": store.label(),
         "now": store.now_utc()?,
         "campaigns": campaigns,
     }))

@@ -17,9 +17,10 @@
 //! the database. A query string is ignored.
 
 use super::reply::Reply;
+use super::sources::Sources;
 use super::{assets, campaign, overview, run};
 use crate::store::read::LookupError;
-use crate::store::{Store, StoreError};
+use crate::store::StoreError;
 
 /// What a request asks for.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -169,8 +170,8 @@ pub fn store_error(e: &StoreError, json: bool) -> Reply {
 
 /// The full key for `prefix`, or the reply for why there is none: 404 for no such job,
 /// 400 for an ambiguous prefix, 500 for a store error.
-pub fn resolve(store: &Store, prefix: &str, json: bool) -> Result<String, Reply> {
-    store.resolve_key(prefix).map_err(|e| match e {
+pub fn resolve(sources: &Sources, prefix: &str, json: bool) -> Result<String, Reply> {
+    sources.resolve_key(prefix).map_err(|e| match e {
         LookupError::NoSuchKey { .. } => {
             Reply::error(404, &format!("no job key starts with `{prefix}`"), json)
         }
@@ -183,8 +184,8 @@ pub fn resolve(store: &Store, prefix: &str, json: bool) -> Result<String, Reply>
 }
 
 /// 404 unless campaign `name` exists.
-pub fn known_campaign(store: &Store, name: &str, json: bool) -> Result<(), Reply> {
-    match store.has_campaign(name) {
+pub fn known_campaign(sources: &Sources, name: &str, json: bool) -> Result<(), Reply> {
+    match sources.has_campaign(name) {
         Ok(true) => Ok(()),
         Ok(false) => Err(Reply::error(
             404,
@@ -195,8 +196,8 @@ pub fn known_campaign(store: &Store, name: &str, json: bool) -> Result<(), Reply
     }
 }
 
-/// Answers `route` from `store`.
-pub fn respond(store: &Store, route: &Route) -> Reply {
+/// Answers `route` from the databases `sources`.
+pub fn respond(store: &Sources, route: &Route) -> Reply {
     let json = route.wants_json();
     let answer = match route {
         Route::Overview => Ok(overview::page()),

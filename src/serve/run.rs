@@ -10,6 +10,7 @@ use super::estimates::crack_picture;
 use super::pages::{esc, layout};
 use super::reply::Reply;
 use super::routes::{resolve, Failure};
+use super::sources::Sources;
 use crate::sim::Break;
 use crate::store::read::{LookupError, StoredJob, StoredRun};
 use crate::store::Store;
@@ -17,15 +18,27 @@ use crate::store::Store;
 /// Fragments listed on the page (largest first).
 pub const FRAGMENTS_SHOWN: usize = 20;
 
-/// The job of `prefix` with everything stored of it.
-fn load(store: &Store, prefix: &str, json: bool) -> Result<(StoredJob, StoredRun), Failure> {
-    let key = resolve(store, prefix, json)?;
+/// The job of `prefix` with everything stored of it, from the database where it has
+/// got furthest.
+fn load<'a>(
+    sources: &'a Sources,
+    prefix: &str,
+    json: bool,
+) -> Result<(&'a Store, StoredJob, StoredRun), Failure> {
+    let key = resolve(sources, prefix, json)?;
+    let Some(store) = sources.store_of(&key)? else {
+        return Err(Failure::Reply(Reply::error(
+            404,
+            &format!("no job key starts with `{prefix}`"),
+            json,
+        )));
+    };
     let job = store.job(&key).map_err(|e| match e {
         LookupError::Store(e) => Failure::Store(e),
         e => Failure::Reply(Reply::error(500, &e.to_string(), json)),
     })?;
     let run = store.stored_run(&key)?;
-    Ok((job, run))
+    Ok((store, job, run))
 }
 
 /// One number or text of a stored row for a table cell.
@@ -79,8 +92,8 @@ fn picture(job: &StoredJob, run: &StoredRun) -> Result<String, String> {
 
 /// Everything stored of one job, JSON: parameters, status, provenance, observables,
 /// fragments, time series (as columns) and the number of broken beams.
-pub fn json(store: &Store, prefix: &str) -> Result<Reply, Failure> {
-    let (job, run) = load(store, prefix, true)?;
+pub fn json(sources: &Sources, prefix: &str) -> Result<Reply, Failure> {
+    let (store, job, run) = load(sources, prefix, true)?;
     let prov = store.job_provenance(&job.key)?.unwrap_or_default();
     let mut series: Map<String, Value> = Map::new();
     for name in ["t", "plate_force", "e_kinetic", "n_broken"] {
@@ -97,6 +110,7 @@ pub fn json(store: &Store, prefix: &str) -> Result<Reply, Failure> {
         "model_version": job.model_version,
         "code_version": job.code_version,
         "campaigns": prov.campaigns,
+        "database": store.path().display().to_string(),
         "provenance": {
             "attempts": prov.attempts, "error": prov.error, "host": prov.host,
             "pid": prov.pid, "started_at": prov.started_at,
@@ -111,8 +125,8 @@ pub fn json(store: &Store, prefix: &str) -> Result<Reply, Failure> {
 }
 
 /// The crack picture of a finished run, SVG (404 before it has results).
-pub fn crack(store: &Store, prefix: &str) -> Result<Reply, Failure> {
-    let (job, run) = load(store, prefix, false)?;
+pub fn crack(sources: &Sources, prefix: &str) -> Result<Reply, Failure> {
+    let (_, job, run) = load(sources, prefix, false)?;
     if run.run.is_empty() {
         return Err(Failure::Reply(Reply::error(
             404,
@@ -126,8 +140,8 @@ pub fn crack(store: &Store, prefix: &str) -> Result<Reply, Failure> {
 }
 
 /// The run page (404 for an unknown key, 400 for an ambiguous prefix).
-pub fn page(store: &Store, prefix: &str) -> Result<Reply, Failure> {
-    let (job, run) = load(store, prefix, false)?;
+pub fn page(sources: &Sources, prefix: &str) -> Result<Reply, Failure> {
+    let (store, job, run) = load(sources, prefix, false)?;
     let prov = store.job_provenance(&job.key)?.unwrap_or_default();
     let key = esc(&job.key);
     let p = &job.params;
@@ -159,6 +173,10 @@ pub fn page(store: &Store, prefix: &str) -> Result<Reply, Failure> {
     prov_map.insert("wall_seconds".into(), json!(prov.wall_seconds));
     prov_map.insert("code_version".into(), opt(job.code_version.clone()));
     prov_map.insert("model_version".into(), json!(job.model_version));
+    prov_map.insert(
+        "database".into(),
+        Value::String(store.path().display().to_string()),
+    );
     if let Some(e) = &prov.error {
         prov_map.insert("error".into(), Value::String(e.clone()));
     }

@@ -16,7 +16,7 @@ use std::sync::Arc;
 use super::error::ServeError;
 use super::reply::Reply;
 use super::routes;
-use crate::store::Store;
+use super::sources::Sources;
 
 /// Request threads.
 pub const THREADS: usize = 4;
@@ -63,11 +63,13 @@ pub fn parse_bind(addr: &str) -> Result<SocketAddr, ServeError> {
 
 impl Server {
     /// Opens `db` read-only (a clear error if it does not exist or is not a shatter
-    /// database) and listens on `addr`.
+    /// database; a folder: the databases in it, see [`Sources`]) and listens on
+    /// `addr`.
     pub fn bind(db: &Path, addr: SocketAddr) -> Result<Server, ServeError> {
-        let store = Store::open_read_only(db)?;
-        let note = store.note().map(str::to_string);
-        drop(store);
+        let sources = Sources::open(db)?;
+        let notes = sources.notes();
+        let note = (!notes.is_empty()).then(|| notes.join("\nnote: "));
+        drop(sources);
         let http = tiny_http::Server::http(addr).map_err(|e| ServeError::Bind {
             addr: addr.to_string(),
             reason: e.to_string(),
@@ -107,16 +109,18 @@ impl Server {
     }
 }
 
-/// One request thread: its own read-only connection (opened again after a failure),
-/// requests until the server socket closes.
+/// One request thread: its own read-only connections (opened again after a
+/// failure; a folder listed again at each request), requests until the server
+/// socket closes.
 fn worker(http: &tiny_http::Server, db: &Path, loopback: bool) {
-    let mut store: Option<Store> = None;
+    let mut store: Option<Sources> = None;
     while let Ok(req) = http.recv() {
-        if store.is_none() {
-            match Store::open_read_only(db) {
+        match &mut store {
+            Some(s) => s.refresh(),
+            None => match Sources::open(db) {
                 Ok(s) => store = Some(s),
                 Err(e) => tracing::error!("{e}"),
-            }
+            },
         }
         let host = req
             .headers()
@@ -159,7 +163,7 @@ fn worker(http: &tiny_http::Server, db: &Path, loopback: bool) {
 /// The reply to one request (`store` is `None` where the database could not be
 /// opened: then 503).
 pub fn answer(
-    store: Option<&Store>,
+    store: Option<&Sources>,
     method: &str,
     url: &str,
     host: Option<&str>,

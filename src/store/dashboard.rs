@@ -343,6 +343,16 @@ impl Store {
         Ok(Some(p))
     }
 
+    /// The status of job `key` (a full key); `None` if there is no such job.
+    pub fn job_status(&self, key: &str) -> Result<Option<String>, StoreError> {
+        Ok(self
+            .conn
+            .query_row("SELECT status FROM jobs WHERE key = ?1", [key], |r| {
+                r.get(0)
+            })
+            .optional()?)
+    }
+
     /// Whether a campaign named `name` exists.
     pub fn has_campaign(&self, name: &str) -> Result<bool, StoreError> {
         Ok(self
@@ -447,6 +457,11 @@ mod tests {
         assert_eq!(p.campaigns, ["t"]);
         assert_eq!(p.attempts, 1);
         assert!(s.job_provenance("nope").unwrap().is_none());
+        assert_eq!(
+            s.job_status(&failed[0].key).unwrap().as_deref(),
+            Some("failed")
+        );
+        assert_eq!(s.job_status("nope").unwrap(), None);
         assert!(s.has_campaign("t").unwrap());
         assert!(!s.has_campaign("u").unwrap());
         assert!(s.campaign_jobs("u").unwrap().is_empty());

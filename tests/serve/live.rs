@@ -68,3 +68,70 @@ fn serves_while_a_run_writes() {
     assert_eq!(d["runs"], 36);
     assert_eq!(d["groups"][0]["points"][0]["runs"], 3);
 }
+
+/// `--db DIR`: the shard databases of an array, one of them written after the server
+/// started, read as one campaign.
+#[test]
+fn follows_the_shards_of_an_array() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("arr.toml"),
+        spec("arr", 3.0, &[200.0, 400.0, 700.0], 2),
+    )
+    .unwrap();
+    std::fs::create_dir(dir.path().join("shards")).unwrap();
+    ok(
+        dir.path(),
+        &[
+            "run",
+            "arr.toml",
+            "--shard",
+            "1/2",
+            "--db",
+            "shards/1.sqlite",
+        ],
+    );
+    let first: i64 = rusqlite::Connection::open(dir.path().join("shards/1.sqlite"))
+        .unwrap()
+        .query_row("SELECT count(*) FROM jobs WHERE status = 'done'", [], |r| {
+            r.get(0)
+        })
+        .unwrap();
+    assert!((1..12).contains(&first), "{first}");
+    let server = Serve::start(dir.path(), "shards");
+    let o = server.get("/api/overview").json();
+    assert_eq!(o["db"], "shards (1 database)");
+    assert_eq!(o["campaigns"][0]["total"], 12);
+    assert_eq!(o["campaigns"][0]["done"], first);
+    assert_eq!(o["campaigns"][0]["pending"], 12 - first);
+    ok(
+        dir.path(),
+        &[
+            "run",
+            "arr.toml",
+            "--shard",
+            "2/2",
+            "--db",
+            "shards/2.sqlite",
+        ],
+    );
+    let o = server.get("/api/overview").json();
+    assert_eq!(o["db"], "shards (2 databases)");
+    assert_eq!(o["campaigns"][0]["done"], 12, "{o}");
+    assert_eq!(o["campaigns"][0]["throughput"]["recent_done"], 12);
+    let d = server.get("/api/campaign/arr/data").json();
+    assert_eq!(d["runs"], 12);
+    let key: String = rusqlite::Connection::open(dir.path().join("shards/2.sqlite"))
+        .unwrap()
+        .query_row(
+            "SELECT key FROM jobs WHERE status = 'done' LIMIT 1",
+            [],
+            |r| r.get(0),
+        )
+        .unwrap();
+    let j = server.get(&format!("/api/run/{}", &key[..12])).json();
+    assert_eq!(j["status"], "done");
+    assert_eq!(j["database"], "shards/2.sqlite");
+    assert_eq!(server.get(&format!("/run/{key}")).status, 200);
+    assert_eq!(server.get(&format!("/run/{key}/crack.svg")).status, 200);
+}
