@@ -7,6 +7,7 @@
 //! Without Chromium the test is skipped with a printed reason, but under `CI=true`
 //! (which `.ci/run` sets, after installing Debian's `chromium`) it fails.
 
+use std::io::Write;
 use std::path::PathBuf;
 use std::process::{Child, Stdio};
 
@@ -72,7 +73,10 @@ fn chromium_sees_a_running_campaign_progress() {
                  (.ci/run does) or set SHATTER_CHROMIUM"
             );
         }
-        println!(
+        // Straight to the process's stderr, past the test harness's capture, so that
+        // the skip shows in `cargo test`'s output.
+        let _ = writeln!(
+            std::io::stderr(),
             "skipped chromium_sees_a_running_campaign_progress: no chromium on the PATH \
              (install Debian's `chromium` or set SHATTER_CHROMIUM; under CI=true this fails)"
         );
