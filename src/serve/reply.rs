@@ -71,18 +71,4 @@ impl Reply {
             }
         }
     }
-
-    /// The reason phrase of the status.
-    pub fn reason(&self) -> &'static str {
-        match self.status {
-            200 => "OK",
-            400 => "Bad Request",
-            403 => "Forbidden",
-            404 => "Not Found",
-            405 => "Method Not Allowed",
-            500 => "Internal Server Error",
-            503 => "Service Unavailable",
-            _ => "",
-        }
-    }
 }
