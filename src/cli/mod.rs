@@ -43,6 +43,8 @@ enum Command {
     Run(run::Args),
     /// Pending/running/done/failed jobs per campaign.
     Status(status::Args),
+    /// Serve a read-only web view of the store: progress, plots, runs.
+    Serve(serve::Args),
     /// Run a read-only SQL query on the database.
     Query(query::Args),
     /// Write tables, fits and plots of a campaign.
@@ -55,8 +57,6 @@ enum Command {
     Slurm(slurm::Args),
     /// Re-run a sample of a campaign's done jobs and compare with the store, bit for bit.
     Verify(verify::Args),
-    /// Serve a read-only web view of the store: progress, plots, runs.
-    Serve(serve::Args),
 }
 
 /// An error that carries its own exit code (e.g. an interrupted run).
@@ -79,13 +79,13 @@ pub fn main() -> ExitCode {
         Command::Plan(a) => plan::run(a),
         Command::Run(a) => run::run(a),
         Command::Status(a) => status::run(a),
+        Command::Serve(a) => serve::run(a),
         Command::Query(a) => query::run(a),
         Command::Report(a) => report::run(a),
         Command::Merge(a) => merge::run(a),
         Command::Export(a) => export::run(a),
         Command::Slurm(a) => slurm::run(a),
         Command::Verify(a) => verify::run(a),
-        Command::Serve(a) => serve::run(a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
