@@ -15,6 +15,7 @@ mod plan;
 mod query;
 mod report;
 mod run;
+mod serve;
 mod simulate;
 mod slurm;
 mod status;
@@ -43,6 +44,8 @@ enum Command {
     Run(run::Args),
     /// Pending/running/done/failed jobs per campaign.
     Status(status::Args),
+    /// Serve a read-only web view of the store: progress, plots, runs.
+    Serve(serve::Args),
     /// Run a read-only SQL query on the database.
     Query(query::Args),
     /// Write tables, fits and plots of a campaign.
@@ -79,6 +82,7 @@ pub fn main() -> ExitCode {
         Command::Plan(a) => plan::run(a),
         Command::Run(a) => run::run(a),
         Command::Status(a) => status::run(a),
+        Command::Serve(a) => serve::run(a),
         Command::Query(a) => query::run(a),
         Command::Report(a) => report::run(a),
         Command::Merge(a) => merge::run(a),

@@ -32,7 +32,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let here = host_name();
     let now = unix_now();
     let running = store
-        .running_jobs(args.campaign.as_deref())
+        .claimed_jobs(args.campaign.as_deref())
         .with_context(|| format!("{db}: reading jobs"))?;
     let stale_in = |name: &str| {
         running

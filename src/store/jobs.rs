@@ -153,9 +153,9 @@ pub fn pid_alive(pid: u32) -> bool {
     }
 }
 
-/// A job marked `running`: see [`Store::running_jobs`].
+/// A job marked `running`: see [`Store::claimed_jobs`].
 #[derive(Debug, Clone, PartialEq)]
-pub struct RunningJob {
+pub struct ClaimedJob {
     /// The campaign it is linked to.
     pub campaign: String,
     /// Job key.
@@ -178,7 +178,7 @@ pub struct RunningJob {
     pub lease_until: Option<f64>,
 }
 
-impl RunningJob {
+impl ClaimedJob {
     /// Why the claim is dead, if it is: its lease has expired, or its process is
     /// gone from this host (`here`). `now` is Unix time, s.
     pub fn stale(&self, here: &str, now: f64) -> Option<&'static str> {
@@ -436,7 +436,7 @@ impl Store {
 
     /// The jobs marked `running` (of campaign `name`, or of every campaign), with
     /// what tells whether their claims are alive, in sweep order.
-    pub fn running_jobs(&self, name: Option<&str>) -> Result<Vec<RunningJob>, StoreError> {
+    pub fn claimed_jobs(&self, name: Option<&str>) -> Result<Vec<ClaimedJob>, StoreError> {
         let mut stmt = self.conn.prepare(
             "SELECT c.campaign, j.key, j.radius, j.theta, j.v0, j.seed, j.host, j.pid,
                     j.started_at, j.lease_until
@@ -445,7 +445,7 @@ impl Store {
              ORDER BY c.campaign, c.position",
         )?;
         let rows = stmt.query_map([name], |r| {
-            Ok(RunningJob {
+            Ok(ClaimedJob {
                 campaign: r.get(0)?,
                 key: r.get(1)?,
                 radius: r.get(2)?,
