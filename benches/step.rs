@@ -1,8 +1,9 @@
-//! Simulator step benchmark: polygon-steps per second, one thread, for R = 10, 20 and
+//! Simulator step benchmark: polygon-steps per second (one thread unless told), for R = 10, 20 and
 //! 30 cm discs (a = 1 cm) during the impact (v0 = 250 cm/s, normal), measured from
 //! the first contact with the plate on. Run with `cargo bench --bench step`; pass
 //! `-- --steps N` to change the number of timed steps per radius (default 3000) and
-//! `-- --radius R` to time one radius only.
+//! `-- --radius R` to time one radius only, `-- --threads N` to split each step over N
+//! threads (`World::with_threads`).
 //!
 //! A shared host's speed drifts (by up to 2x within minutes here), so a figure of one
 //! build alone says little about a change. To compare two builds, run their bench
@@ -24,14 +25,15 @@ fn main() {
     };
     let steps = arg("--steps").map_or(3000, |s| s as u64);
     let radii = arg("--radius").map_or(vec![10.0, 20.0, 30.0], |r| vec![r]);
-    println!("radius_cm polygons beams dt_s steps seconds polygon_steps_per_second");
+    let threads = arg("--threads").map_or(1, |t| t as usize);
+    println!("radius_cm polygons beams threads dt_s steps seconds polygon_steps_per_second");
     for radius in radii {
         let p = Params {
             radius,
             v0: 250.0,
             ..Params::default()
         };
-        let mut w = World::new(&p).expect("valid parameters");
+        let mut w = World::with_threads(&p, threads).expect("valid parameters");
         while !w.touching {
             w.step();
         }
@@ -45,7 +47,7 @@ fn main() {
         }
         let secs = start.elapsed().as_secs_f64();
         println!(
-            "{radius} {} {} {:.3e} {steps} {secs:.3} {:.3e}",
+            "{radius} {} {} {threads} {:.3e} {steps} {secs:.3} {:.3e}",
             w.len(),
             w.disc.beams.len(),
             w.dt,

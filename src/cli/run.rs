@@ -20,9 +20,13 @@ pub struct Args {
     /// The database.
     #[arg(long, default_value = "shatter.sqlite")]
     pub db: PathBuf,
-    /// Worker threads (default: all cores).
+    /// Jobs run at the same time (default: the cores divided by --threads-per-job).
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
     pub jobs: Option<u32>,
+    /// Threads each job splits its force loops over; the results are bit for bit the
+    /// same for every count [default: 1].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    pub threads_per_job: Option<u32>,
     /// Run only shard K of N (1 <= K <= N), a partition by job key.
     #[arg(long, value_name = "K/N")]
     pub shard: Option<Shard>,
@@ -104,10 +108,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("re-queued {retried} failed job(s)");
     }
 
+    let per_job = args.threads_per_job.map_or(1, |n| n as usize);
     let cfg = RunConfig {
-        threads: args
-            .jobs
-            .map_or(RunConfig::default().threads, |n| n as usize),
+        threads: args.jobs.map_or_else(
+            || (RunConfig::default().threads / per_job).max(1),
+            |n| n as usize,
+        ),
+        threads_per_job: per_job,
         ..RunConfig::default()
     };
     let mut progress = Progress::new(pending);
@@ -116,7 +123,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         &jobs,
         &me,
         &cfg,
-        |p| simulate(p, &RunOptions::default()),
+        move |p| {
+            let opts = RunOptions {
+                threads: per_job,
+                ..RunOptions::default()
+            };
+            simulate(p, &opts)
+        },
         &mut progress,
         &stop,
     )

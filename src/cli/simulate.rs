@@ -64,6 +64,10 @@ pub struct Args {
     /// frames) [default: 100].
     #[arg(long, value_name = "N", requires = "vtk", value_parser = clap::value_parser!(u64).range(1..))]
     vtk_every: Option<u64>,
+    /// Threads for this one run's force loops; the results are bit for bit the same
+    /// for every count [default: 1].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u32).range(1..))]
+    threads: Option<u32>,
 }
 
 /// The parameters of stored job `prefix` in `db`, with a warning on stderr when this
@@ -156,6 +160,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     let opts = RunOptions {
         snapshots: args.snapshots.clone(),
         frame_every: if frames.is_some() { every } else { 0 },
+        threads: args.threads.map_or(1, |n| n as usize),
     };
     // The hook only writes files; the first failure stops the writing, not the run.
     let mut frame_error = None;

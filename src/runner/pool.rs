@@ -22,8 +22,13 @@ use crate::store::{Store, StoreError, Worker};
 /// Settings of one run of the pool.
 #[derive(Debug, Clone)]
 pub struct RunConfig {
-    /// Worker threads.
+    /// Worker threads: jobs run at the same time.
     pub threads: usize,
+    /// Threads each job's simulation splits its force loops over (its own rayon
+    /// pool; `sim` is expected to pass this on as `RunOptions::threads`). Above 1,
+    /// each job runs on a thread of its own outside the worker pool, so that a worker
+    /// waiting for its job's threads does not pick up another job meanwhile.
+    pub threads_per_job: usize,
     /// How long a claim holds without renewal (default: 10 min).
     pub lease: Duration,
     /// How often the writer renews this process's leases (default: 1 min).
@@ -34,6 +39,7 @@ impl Default for RunConfig {
     fn default() -> Self {
         RunConfig {
             threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            threads_per_job: 1,
             lease: Duration::from_secs(600),
             renew_every: Duration::from_secs(60),
         }
@@ -103,6 +109,7 @@ where
 {
     let start = Instant::now();
     let threads = cfg.threads.max(1);
+    let own_thread = cfg.threads_per_job > 1;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .thread_name(|i| format!("shatter-worker-{i}"))
@@ -162,7 +169,18 @@ where
                 in_flight.insert(key.clone());
                 pool.spawn(move || {
                     let t = Instant::now();
-                    let outcome = match catch_unwind(AssertUnwindSafe(|| sim(&p))) {
+                    let run = || catch_unwind(AssertUnwindSafe(|| sim(&p)));
+                    let caught = if own_thread {
+                        // A plain thread blocks while the job's own pool works (a rayon
+                        // worker would steal other jobs of this pool meanwhile).
+                        std::thread::scope(|s| match s.spawn(run).join() {
+                            Ok(r) => r,
+                            Err(payload) => Err(payload),
+                        })
+                    } else {
+                        run()
+                    };
+                    let outcome = match caught {
                         Ok(Ok(r)) => Outcome::Done(Box::new(r)),
                         Ok(Err(e)) => Outcome::Failed(e.to_string()),
                         Err(payload) => Outcome::Failed(panic_message(payload.as_ref())),
@@ -359,6 +377,41 @@ mod tests {
         assert_eq!(count(&db, "SELECT max(attempts) FROM jobs"), 2);
     }
 
+    #[test]
+    fn jobs_with_threads_of_their_own_run_off_the_worker_pool() {
+        let (dir, store, c) = setup(5);
+        let cfg = RunConfig {
+            threads: 2,
+            threads_per_job: 2,
+            ..RunConfig::default()
+        };
+        let stop = AtomicBool::new(false);
+        let mut obs = Count(Vec::new());
+        let sim = |p: &Params| {
+            // Not on a rayon worker: waiting on the job's own pool steals nothing.
+            if rayon::current_thread_index().is_some() {
+                return Err(SimError::Threads("on a worker of the pool".into()));
+            }
+            if p.seed == 2 && p.v0 == 100.0 {
+                panic!("boom");
+            }
+            Ok(fake_result(p))
+        };
+        let s = run(
+            store,
+            &c.jobs,
+            &Worker::current(),
+            &cfg,
+            sim,
+            &mut obs,
+            &stop,
+        )
+        .unwrap();
+        assert_eq!((s.done, s.failed, s.lost, s.released), (9, 1, 0, 0));
+        let db = dir.path().join("s.sqlite");
+        assert_eq!(count(&db, "SELECT count(*) FROM jobs WHERE status = 'failed' AND error LIKE 'panicked: boom%'"), 1);
+    }
+
     fn fake_ok(p: &Params) -> Result<RunResult, SimError> {
         Ok(fake_result(p))
     }
@@ -416,6 +469,7 @@ mod tests {
         let (dir, store, c) = setup(1);
         let cfg = RunConfig {
             threads: 1,
+            threads_per_job: 1,
             lease: Duration::from_millis(300),
             renew_every: Duration::from_millis(50),
         };

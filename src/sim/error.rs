@@ -40,4 +40,7 @@ pub enum SimError {
         /// What was detected.
         reason: String,
     },
+    /// The threads of a run could not be started.
+    #[error("starting the threads of the run: {0}")]
+    Threads(String),
 }

@@ -6,6 +6,7 @@
 //! [`Disc::build`] makes the initial geometry alone (for pictures).
 
 mod beam;
+mod chunks;
 mod clip;
 mod contact;
 mod disc;

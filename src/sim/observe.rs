@@ -106,6 +106,10 @@ pub struct RunOptions {
     /// [`simulate_frames`](super::simulate_frames); 0 = no frames. Frames come at
     /// step 0, at every multiple of this and at the last step.
     pub frame_every: u64,
+    /// Threads the run's force loops are split over (0 or 1: the calling thread
+    /// alone). The results are bit for bit the same for every count, so it is no
+    /// part of a job's identity.
+    pub threads: usize,
 }
 
 /// Everything one run produced.

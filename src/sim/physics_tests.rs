@@ -341,3 +341,49 @@ fn frames_come_on_schedule_and_change_nothing() {
     assert!(first.4.abs() < 1e-9 * 800.0 * first.2 as f64, "{}", first.4);
     assert!(plain.n_broken > 0, "a run that breaks");
 }
+
+/// One run split over 1, 2 and 3 threads gives the same results bit for bit: every
+/// observable, the fragment of every polygon, and the whole state at two times (a
+/// breaking impact, oblique, with beam damping, so that every force path is used).
+#[test]
+fn the_thread_count_changes_no_bit() {
+    let p = Params {
+        radius: 8.0,
+        v0: 1500.0,
+        theta: 70.0,
+        seed: 2,
+        beam_damping: 1e3,
+        ..Params::default()
+    };
+    let bits = |s: &Snapshot| {
+        let mut v: Vec<u64> = vec![s.t.to_bits(), s.step];
+        for a in [&s.x, &s.y, &s.psi, &s.vx, &s.vy, &s.omega] {
+            v.extend(a.iter().map(|x| x.to_bits()));
+        }
+        v.extend(s.broken.iter().map(|&k| k as u64));
+        v
+    };
+    let go = |threads: usize| {
+        let opts = RunOptions {
+            snapshots: vec![2e-4, 1e-3],
+            threads,
+            ..RunOptions::default()
+        };
+        let r = simulate(&p, &opts).unwrap();
+        let mut v = serde_json::to_value(&r).unwrap();
+        let m = v.as_object_mut().unwrap();
+        m.remove("wall_seconds");
+        m.remove("polygon_steps_per_second");
+        let snaps: Vec<Vec<u64>> = r.snapshots.iter().map(bits).collect();
+        (v.to_string(), r.polygon_fragment.clone(), snaps, r.n_broken)
+    };
+    let one = go(1);
+    assert!(one.3 > 100, "a run that breaks: {} beams", one.3);
+    assert_eq!(one.2.len(), 2);
+    for threads in [2, 3] {
+        let other = go(threads);
+        assert!(one.0 == other.0, "{threads} threads: other observables");
+        assert_eq!(one.1, other.1, "{threads} threads: other fragments");
+        assert!(one.2 == other.2, "{threads} threads: another state");
+    }
+}

@@ -4,16 +4,26 @@
 //!
 //! The step loop allocates nothing (buffers are reused) and costs O(N): beams are a
 //! fixed list, contacts come from a Verlet list rebuilt in O(N) from a cell grid.
+//!
+//! With more than one thread ([`World::with_threads`]) the loops over polygons, beams
+//! and pairs run in chunks on the run's own rayon pool ([`super::chunks`]). Every
+//! chunk computes its items' forces into per-item records and per-chunk lists; the
+//! loads of a polygon are then summed in the order of the serial loop (its beams in
+//! beam order, then its contacts in pair order, then the plate), so the results are
+//! bit for bit the same on any number of threads.
 
 use std::time::Instant;
 
+use rayon::ThreadPool;
+
 use super::beam::{beam_energy, beam_load, break_measure, may_break, BeamStiffness};
+use super::chunks::{for_chunks, Verts};
 use super::clip::{facing_edge, ClipOutput};
 use super::contact::{plate_contact, polygon_contact, Body, ContactLaw, PairConsts};
 use super::disc::Disc;
 use super::fragments::{fragment_table, label_fragments};
 use super::integrator::{correct, predict, Dof};
-use super::neighbors::{NeighborList, NO_BEAM, NO_EDGE};
+use super::neighbors::{NeighborList, Pair, NO_BEAM, NO_EDGE};
 use super::observe::{Break, RunOptions, RunResult, Sample, Snapshot, StopReason};
 use super::strength::{beam_thresholds, Threshold};
 use super::{Integrator, Params, SimError, Vec2, MODEL_VERSION};
@@ -67,6 +77,142 @@ struct Load {
     t: f64,
 }
 
+impl Load {
+    const ZERO: Load = Load {
+        f: Vec2::new(0.0, 0.0),
+        t: 0.0,
+    };
+}
+
+/// What the beam loop leaves of one intact beam for the sum of the loads.
+#[derive(Debug, Clone, Copy, Default)]
+struct BeamOut {
+    /// Force on i, dyn (the force on j is its opposite).
+    f: Vec2,
+    /// Torque on i, dyn cm.
+    t_i: f64,
+    /// Torque on j, dyn cm.
+    t_j: f64,
+}
+
+/// One contact found by the pair loop: the force on j and the torque arms' crosses.
+#[derive(Debug, Clone, Copy)]
+struct Hit {
+    /// First polygon.
+    i: u32,
+    /// Second polygon.
+    j: u32,
+    /// Force on j, dyn (on i its opposite).
+    f: Vec2,
+    /// Torque of the force on i, with the sign of the force on j, dyn cm.
+    t_i: f64,
+    /// Torque of the force on j, dyn cm.
+    t_j: f64,
+}
+
+/// What one chunk of a loop leaves for the serial fold, in item order; reused from
+/// step to step (cleared, never shrunk).
+#[derive(Debug, Default)]
+struct Scratch {
+    /// Beams that break in this step: (beam, elastic energy lost, erg).
+    breaks: Vec<(u32, f64)>,
+    /// Contacts of this step.
+    hits: Vec<Hit>,
+    /// Plate forces of the polygons touching the plate, dyn.
+    plate: Vec<f64>,
+    /// Clipping buffers.
+    clip: Box<(ClipOutput, ClipOutput)>,
+}
+
+/// What [`beam_item`] found of one intact beam.
+enum BeamItem {
+    /// It holds and loads its polygons.
+    Holds(BeamOut),
+    /// It reaches the breaking criterion and breaks, losing this elastic energy, erg.
+    Breaks(f64),
+}
+
+/// The load of beam `b` (stiffness `stiff`, thresholds `th`) between the polygons of
+/// records `ri` and `rj`, or its breaking; `p` the run's parameters.
+#[inline(always)]
+fn beam_item(
+    p: &Params,
+    b: &super::Beam,
+    stiff: &BeamStiffness,
+    th: &Threshold,
+    ri: &Rec,
+    rj: &Rec,
+) -> BeamItem {
+    let load = beam_load(b, stiff, rj.x - ri.x, ri.rot, rj.rot);
+    if p.breaking
+        && may_break(&load, 0.5 * th.eps, 0.5 * th.theta)
+        && break_measure(&load, th.eps, th.theta, p.tension_only) >= 1.0
+    {
+        return BeamItem::Breaks(beam_energy(b, &load, p.beam_modulus));
+    }
+    let mut f = load.force_i;
+    let gamma = p.beam_damping;
+    if gamma > 0.0 {
+        let m_eff = ri.mass * rj.mass / (ri.mass + rj.mass);
+        let rel = (rj.v - ri.v).dot(&load.e_t);
+        f += load.e_t * (gamma * m_eff * rel);
+    }
+    BeamItem::Holds(BeamOut {
+        f,
+        t_i: load.torque_i,
+        t_j: load.torque_j,
+    })
+}
+
+/// The contact of one candidate pair, if any, with the records `rec`, world vertices
+/// `verts` and broken flags `broken` of the step; updates the pair's history.
+#[inline(always)]
+fn pair_item(
+    law: &ContactLaw,
+    pair: &mut Pair,
+    rec: &[Rec],
+    verts: &[Vec2],
+    broken: &[bool],
+    clip: &mut (ClipOutput, ClipOutput),
+) -> Option<Hit> {
+    let cross = |a: Vec2, b: Vec2| a.x * b.y - a.y * b.x;
+    let (i, j) = (pair.i as usize, pair.j as usize);
+    let (ri, rj) = (&rec[i], &rec[j]);
+    let reach = ri.r_bound + rj.r_bound;
+    let mut state = pair.state;
+    let d = rj.x - ri.x;
+    if d.norm_squared() >= reach * reach {
+        if state.spring != 0.0 {
+            pair.state.spring = 0.0;
+        }
+        return None;
+    }
+    if state.still_separated(d, ri.psi, rj.psi, ri.r_bound, rj.r_bound) {
+        return None;
+    }
+    let bonded = pair.beam != NO_BEAM && !broken[pair.beam as usize];
+    let (a, b) = (body(ri, verts), body(rj, verts));
+    if state.edge == NO_EDGE {
+        state.edge = facing_edge(b.verts, a.x);
+    }
+    let hit = polygon_contact(law, &a, &b, &pair.consts, &mut state, !bonded, clip);
+    pair.state = state;
+    hit.map(|c| {
+        let f = c.force_j;
+        Hit {
+            i: pair.i,
+            j: pair.j,
+            f,
+            t_i: cross(c.point - ri.x, f),
+            t_j: cross(c.point - rj.x, f),
+        }
+    })
+}
+
+/// Chunks per thread of a run on more than one thread: more chunks than threads let
+/// rayon even out the contact loop, whose cost is uneven across the disc.
+const CHUNKS_PER_THREAD: usize = 4;
+
 /// The [`Body`] of the polygon with record `r`, its vertices taken from `verts`.
 #[inline(always)]
 fn body<'a>(r: &Rec, verts: &'a [Vec2]) -> Body<'a> {
@@ -109,7 +255,9 @@ pub struct World {
     psi: Vec<f64>,
     rec: Vec<Rec>,
     verts: Vec<Vec2>,
-    // Accumulated loads (zero between steps).
+    // Where each polygon's vertices start in `verts` and `local` (n + 1 entries).
+    vstart: Vec<u32>,
+    // The loads of the step.
     load: Vec<Load>,
     // Beams.
     // Per beam its stiffness and its breaking thresholds, in one record: the beam
@@ -118,10 +266,19 @@ pub struct World {
     broken: Vec<bool>,
     adj_start: Vec<u32>,
     adj: Vec<(u32, u32)>,
+    // Per polygon its beams in increasing order (CSR over `inc_start`), each as
+    // `beam << 1 | end` with end 0 when the polygon is the beam's i, 1 when its j.
+    inc_start: Vec<u32>,
+    inc: Vec<u32>,
+    // Per beam, what the beam loop of the step left for the loads.
+    beam_out: Vec<BeamOut>,
     // Contacts.
     neighbors: NeighborList,
-    clip: Option<Box<(ClipOutput, ClipOutput)>>,
     law: ContactLaw,
+    // Threads: the run's own pool (None: this thread alone), and one scratch record
+    // per chunk.
+    pool: Option<ThreadPool>,
+    scratch: Vec<Scratch>,
     /// Beams broken so far, in order.
     pub breaks: Vec<Break>,
     /// Elastic energy lost with broken beams, erg.
@@ -243,6 +400,16 @@ impl World {
         for i in 0..n {
             adj[adj_start[i] as usize..adj_start[i + 1] as usize].sort_unstable();
         }
+        // The same, by beam (`adj` is filled in beam order, so each polygon's beams
+        // come out sorted).
+        let mut inc = vec![0u32; 2 * disc.beams.len()];
+        let mut fill = adj_start.clone();
+        for (k, b) in disc.beams.iter().enumerate() {
+            for (p, end) in [(b.i, 0), (b.j, 1)] {
+                inc[fill[p as usize] as usize] = (k as u32) << 1 | end;
+                fill[p as usize] += 1;
+            }
+        }
         let law = ContactLaw {
             modulus: params.young_modulus,
             damping: params.contact_damping,
@@ -262,6 +429,7 @@ impl World {
             r_bound: disc.polygons.iter().map(|p| p.r_bound).collect(),
             verts: vec![Vec2::zeros(); local.len()],
             local,
+            vstart,
             g,
             pos: vec![Vec2::zeros(); n],
             psi: vec![0.0; n],
@@ -280,11 +448,15 @@ impl World {
                 .zip(beam_thresholds(disc.beams.len(), params))
                 .collect(),
             broken: vec![false; disc.beams.len()],
+            inc_start: adj_start.clone(),
+            inc,
             adj_start,
             adj,
+            beam_out: vec![BeamOut::default(); disc.beams.len()],
             neighbors: NeighborList::new(0.1 * params.polygon_size),
-            clip: Some(Box::default()),
             law,
+            pool: None,
+            scratch: vec![Scratch::default()],
             breaks: Vec::new(),
             e_broken: 0.0,
             plate_force: 0.0,
@@ -293,6 +465,29 @@ impl World {
         };
         w.update_kinematics();
         Ok(w)
+    }
+
+    /// [`World::new`], its step's loops split over `threads` threads (a rayon pool of
+    /// its own; 0 or 1: this thread alone). The results do not depend on `threads`.
+    pub fn with_threads(params: &Params, threads: usize) -> Result<World, SimError> {
+        let mut w = World::new(params)?;
+        if threads > 1 {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .thread_name(|i| format!("shatter-sim-{i}"))
+                .build()
+                .map_err(|e| SimError::Threads(e.to_string()))?;
+            w.pool = Some(pool);
+            w.scratch = (0..threads * CHUNKS_PER_THREAD)
+                .map(|_| Scratch::default())
+                .collect();
+        }
+        Ok(w)
+    }
+
+    /// The number of threads the step's loops run on.
+    pub fn threads(&self) -> usize {
+        self.pool.as_ref().map_or(1, |p| p.current_num_threads())
     }
 
     /// Number of polygons.
@@ -325,62 +520,9 @@ impl World {
         self.update_kinematics();
     }
 
-    /// Corrects every degree of freedom with the loads of the step (and clears them),
-    /// then copies positions and velocities out of the integrator state (into `pos`,
-    /// `psi` and the records), leaving the rotations and world vertices stale: what
-    /// the end of a step needs (the observables read positions and velocities; the
-    /// next step's forces start from its own prediction).
-    fn correct_kinematics(&mut self, scheme: Integrator) {
-        let h = 0.5 * self.dt * self.dt;
-        let inv_dt = 1.0 / self.dt;
-        let statics = self.mass.iter().zip(&self.inertia);
-        let out = self
-            .rec
-            .iter_mut()
-            .zip(self.pos.iter_mut().zip(&mut self.psi));
-        let state = self.g.iter_mut().zip(&mut self.load).zip(statics);
-        for ((([x, y, p], l), (m, inertia)), (r, (pos, psi))) in state.zip(out) {
-            let a = l.f / *m;
-            correct(scheme, x, a.x, h);
-            correct(scheme, y, a.y, h);
-            correct(scheme, p, l.t / *inertia, h);
-            // The loads, once used, are cleared for the next step.
-            *l = Load {
-                f: Vec2::zeros(),
-                t: 0.0,
-            };
-            let c = Vec2::new(x[0], y[0]);
-            *pos = c;
-            *psi = p[0];
-            (r.x, r.v, r.omega) = (c, Vec2::new(x[1] * inv_dt, y[1] * inv_dt), p[1] * inv_dt);
-        }
-    }
-
-    /// Predicts every degree of freedom one step ahead and copies the predicted
-    /// kinematics out, as [`World::update_kinematics`] does, in the same pass.
-    fn predict_kinematics(&mut self, scheme: Integrator) {
-        let inv_dt = 1.0 / self.dt;
-        let out = self.pos.iter_mut().zip(&mut self.psi);
-        for (([x, y, p], r), (pos, psi)) in self.g.iter_mut().zip(&mut self.rec).zip(out) {
-            predict(scheme, x);
-            predict(scheme, y);
-            predict(scheme, p);
-            Self::kinematics(x, y, p, inv_dt, r, pos, psi, &mut self.verts, &self.local);
-        }
-    }
-
-    /// Copies positions, velocities, rotations and world vertices out of the
-    /// integrator state.
-    fn update_kinematics(&mut self) {
-        let inv_dt = 1.0 / self.dt;
-        let out = self.pos.iter_mut().zip(&mut self.psi);
-        for (([x, y, p], r), (pos, psi)) in self.g.iter().zip(&mut self.rec).zip(out) {
-            Self::kinematics(x, y, p, inv_dt, r, pos, psi, &mut self.verts, &self.local);
-        }
-    }
-
     /// The kinematics of one polygon from its degrees of freedom `x`, `y`, `p`: the
-    /// record `r`, position `pos`, rotation `psi` and world vertices.
+    /// record `r`, position `pos`, rotation `psi` and its world vertices `verts` (of
+    /// its vertices `local` in the body frame).
     #[inline(always)]
     #[allow(clippy::too_many_arguments)]
     fn kinematics(
@@ -401,9 +543,20 @@ impl World {
         *psi = p[0];
         let (s, co) = p[0].sin_cos();
         (r.x, r.v, r.omega, r.rot, r.psi) = (c, v, w, (co, s), p[0]);
-        let (a, b) = (r.verts.0 as usize, r.verts.1 as usize);
-        for (vert, l) in verts[a..b].iter_mut().zip(&local[a..b]) {
+        for (vert, l) in verts.iter_mut().zip(local) {
             *vert = c + Vec2::new(co * l.x - s * l.y, s * l.x + co * l.y);
+        }
+    }
+
+    /// Copies positions, velocities, rotations and world vertices out of the
+    /// integrator state.
+    fn update_kinematics(&mut self) {
+        let inv_dt = 1.0 / self.dt;
+        let out = self.pos.iter_mut().zip(&mut self.psi);
+        for (([x, y, p], r), (pos, psi)) in self.g.iter().zip(&mut self.rec).zip(out) {
+            let (a, b) = (r.verts.0 as usize, r.verts.1 as usize);
+            let (verts, local) = (&mut self.verts[a..b], &self.local[a..b]);
+            Self::kinematics(x, y, p, inv_dt, r, pos, psi, verts, local);
         }
     }
 
@@ -417,8 +570,21 @@ impl World {
 
     /// Advances one time step.
     pub fn step(&mut self) {
+        match self.pool.take() {
+            Some(pool) => {
+                // The whole step on the pool: the chunks of its loops then start
+                // without waking a thread from outside.
+                pool.install(|| self.step_on(Some(&pool)));
+                self.pool = Some(pool);
+            }
+            None => self.step_on(None),
+        }
+    }
+
+    /// One time step, its loops on `pool` (or on this thread).
+    fn step_on(&mut self, pool: Option<&ThreadPool>) {
         let scheme = self.params.integrator;
-        self.predict_kinematics(scheme);
+        self.predict_kinematics(pool, scheme);
         if self.neighbors.needs_rebuild(&self.pos) {
             let (s, a) = (&self.adj_start, &self.adj);
             let (r_eq, mass) = (&self.r_eq, &self.mass);
@@ -430,114 +596,255 @@ impl World {
                 )
             });
         }
-        self.beam_forces();
-        self.contact_forces();
-        self.plate_forces();
-        self.correct_kinematics(scheme);
+        self.beam_forces(pool);
+        self.contact_forces(pool);
+        self.plate_and_correct(pool, scheme);
         self.step += 1;
         self.t = self.step as f64 * self.dt;
     }
 
-    fn beam_forces(&mut self) {
-        let p = &self.params;
-        let eb = p.beam_modulus;
-        let gamma = p.beam_damping;
-        let beams = self.disc.beams.iter().zip(&self.stiffness);
-        for (k, ((b, (stiff, th)), broken)) in beams.zip(&mut self.broken).enumerate() {
-            if *broken {
-                continue;
-            }
-            let (i, j) = (b.i as usize, b.j as usize);
-            let (ri, rj) = (&self.rec[i], &self.rec[j]);
-            let load = beam_load(b, stiff, rj.x - ri.x, ri.rot, rj.rot);
-            if p.breaking
-                && may_break(&load, 0.5 * th.eps, 0.5 * th.theta)
-                && break_measure(&load, th.eps, th.theta, p.tension_only) >= 1.0
-            {
-                *broken = true;
-                self.e_broken += beam_energy(b, &load, eb);
-                self.breaks.push(Break {
-                    beam: k as u32,
-                    i: b.i,
-                    j: b.j,
-                    t: self.step as f64 * self.dt,
-                    step: self.step,
-                });
-                continue;
-            }
-            let mut f = load.force_i;
-            if gamma > 0.0 {
-                let m_eff = ri.mass * rj.mass / (ri.mass + rj.mass);
-                let rel = (rj.v - ri.v).dot(&load.e_t);
-                f += load.e_t * (gamma * m_eff * rel);
-            }
-            self.load[i].f += f;
-            self.load[j].f -= f;
-            self.load[i].t += load.torque_i;
-            self.load[j].t += load.torque_j;
-        }
+    /// Predicts every degree of freedom one step ahead and copies the predicted
+    /// kinematics out, as [`World::update_kinematics`] does, in the same pass.
+    fn predict_kinematics(&mut self, pool: Option<&ThreadPool>, scheme: Integrator) {
+        let inv_dt = 1.0 / self.dt;
+        let local = &self.local;
+        let verts = Verts {
+            verts: &mut self.verts,
+            start: &self.vstart,
+        };
+        let parts = (
+            (&mut self.g[..], &mut self.rec[..]),
+            &mut self.pos[..],
+            &mut self.psi[..],
+            verts,
+        );
+        let n = self.mass.len();
+        for_chunks(
+            pool,
+            n,
+            parts,
+            &mut self.scratch,
+            &|_, ((g, rec), pos, psi, mut verts), _| {
+                let out = pos.iter_mut().zip(psi.iter_mut());
+                for (([x, y, p], r), (pos, psi)) in g.iter_mut().zip(rec.iter_mut()).zip(out) {
+                    predict(scheme, x);
+                    predict(scheme, y);
+                    predict(scheme, p);
+                    let (a, b) = (r.verts.0 as usize, r.verts.1 as usize);
+                    let vs = verts.of(r.verts);
+                    Self::kinematics(x, y, p, inv_dt, r, pos, psi, vs, &local[a..b]);
+                }
+            },
+        );
     }
 
-    fn contact_forces(&mut self) {
-        let cross = |a: Vec2, b: Vec2| a.x * b.y - a.y * b.x;
-        // The clip buffers leave `self` for the loop (moving a Box: no allocation).
-        let Some(mut clip) = self.clip.take() else {
+    /// The beams' loads: the intact beams load their polygons, those that reach the
+    /// breaking criterion break (in beam order: `breaks`, `e_broken`). On one thread,
+    /// the loads go straight to the polygons (which start from zero); on a pool, each
+    /// beam's goes into `beam_out` and [`World::beam_loads`] sums them per polygon in
+    /// the same order.
+    fn beam_forces(&mut self, pool: Option<&ThreadPool>) {
+        let t = self.step as f64 * self.dt;
+        let Some(pool) = pool else {
+            for l in &mut self.load {
+                *l = Load::ZERO;
+            }
+            let beams = self.disc.beams.iter().zip(&self.stiffness);
+            for (k, ((b, (stiff, th)), broken)) in beams.zip(&mut self.broken).enumerate() {
+                if *broken {
+                    continue;
+                }
+                let (i, j) = (b.i as usize, b.j as usize);
+                match beam_item(&self.params, b, stiff, th, &self.rec[i], &self.rec[j]) {
+                    BeamItem::Holds(o) => {
+                        self.load[i].f += o.f;
+                        self.load[j].f -= o.f;
+                        self.load[i].t += o.t_i;
+                        self.load[j].t += o.t_j;
+                    }
+                    BeamItem::Breaks(energy) => {
+                        *broken = true;
+                        self.e_broken += energy;
+                        self.breaks.push(Break {
+                            beam: k as u32,
+                            i: b.i,
+                            j: b.j,
+                            t,
+                            step: self.step,
+                        });
+                    }
+                }
+            }
             return;
         };
-        let (rec, verts) = (&self.rec, &self.verts);
-        for pair in &mut self.neighbors.pairs {
-            let (i, j) = (pair.i as usize, pair.j as usize);
-            let (ri, rj) = (&rec[i], &rec[j]);
-            let reach = ri.r_bound + rj.r_bound;
-            let mut state = pair.state;
-            let d = rj.x - ri.x;
-            if d.norm_squared() >= reach * reach {
-                if state.spring != 0.0 {
-                    pair.state.spring = 0.0;
+        let p = &self.params;
+        let (beams, stiffness, broken, rec) =
+            (&self.disc.beams, &self.stiffness, &self.broken, &self.rec);
+        for_chunks(
+            Some(pool),
+            beams.len(),
+            &mut self.beam_out[..],
+            &mut self.scratch,
+            &|first, out: &mut [BeamOut], s| {
+                s.breaks.clear();
+                let range = first..first + out.len();
+                let items = beams[range.clone()].iter().zip(&stiffness[range.clone()]);
+                for (k, ((b, (stiff, th)), o)) in range.zip(items.zip(out)) {
+                    if broken[k] {
+                        continue;
+                    }
+                    let (ri, rj) = (&rec[b.i as usize], &rec[b.j as usize]);
+                    match beam_item(p, b, stiff, th, ri, rj) {
+                        BeamItem::Holds(load) => *o = load,
+                        BeamItem::Breaks(energy) => s.breaks.push((k as u32, energy)),
+                    }
                 }
-                continue;
-            }
-            if state.still_separated(d, ri.psi, rj.psi, ri.r_bound, rj.r_bound) {
-                continue;
-            }
-            let bonded = pair.beam != NO_BEAM && !self.broken[pair.beam as usize];
-            let (a, b) = (body(ri, verts), body(rj, verts));
-            if state.edge == NO_EDGE {
-                state.edge = facing_edge(b.verts, a.x);
-            }
-            let hit = polygon_contact(
-                &self.law,
-                &a,
-                &b,
-                &pair.consts,
-                &mut state,
-                !bonded,
-                &mut clip,
-            );
-            pair.state = state;
-            if let Some(c) = hit {
-                let f = c.force_j;
-                self.load[j].f += f;
-                self.load[i].f -= f;
-                self.load[j].t += cross(c.point - rj.x, f);
-                self.load[i].t -= cross(c.point - ri.x, f);
+            },
+        );
+        for s in &self.scratch {
+            for &(k, energy) in &s.breaks {
+                let b = &self.disc.beams[k as usize];
+                self.broken[k as usize] = true;
+                self.e_broken += energy;
+                self.breaks.push(Break {
+                    beam: k,
+                    i: b.i,
+                    j: b.j,
+                    t,
+                    step: self.step,
+                });
             }
         }
-        self.clip = Some(clip);
+        self.beam_loads(pool);
     }
 
-    fn plate_forces(&mut self) {
+    /// Every polygon's load from its intact beams' records in `beam_out`, summed in
+    /// beam order as the one-thread loop adds them (the loads start from zero here).
+    fn beam_loads(&mut self, pool: &ThreadPool) {
+        let (inc_start, inc) = (&self.inc_start, &self.inc);
+        let (broken, out) = (&self.broken, &self.beam_out);
+        for_chunks(
+            Some(pool),
+            self.load.len(),
+            &mut self.load[..],
+            &mut self.scratch,
+            &|first, load: &mut [Load], _| {
+                for (q, l) in load.iter_mut().enumerate() {
+                    let p = first + q;
+                    let mut acc = Load::ZERO;
+                    for &e in &inc[inc_start[p] as usize..inc_start[p + 1] as usize] {
+                        let k = (e >> 1) as usize;
+                        if broken[k] {
+                            continue;
+                        }
+                        let o = &out[k];
+                        if e & 1 == 0 {
+                            acc.f += o.f;
+                            acc.t += o.t_i;
+                        } else {
+                            acc.f -= o.f;
+                            acc.t += o.t_j;
+                        }
+                    }
+                    *l = acc;
+                }
+            },
+        );
+    }
+
+    /// The contacts of the candidate pairs, added to the loads in pair order (on a
+    /// pool: each chunk lists its contacts, added after in chunk order).
+    fn contact_forces(&mut self, pool: Option<&ThreadPool>) {
+        let (rec, verts, broken, law) = (&self.rec, &self.verts, &self.broken, &self.law);
+        let add = |load: &mut [Load], h: &Hit| {
+            let (i, j) = (h.i as usize, h.j as usize);
+            load[j].f += h.f;
+            load[i].f -= h.f;
+            load[j].t += h.t_j;
+            load[i].t -= h.t_i;
+        };
+        let pairs = &mut self.neighbors.pairs[..];
+        let Some(pool) = pool else {
+            let clip = &mut self.scratch[0].clip;
+            for pair in pairs {
+                if let Some(h) = pair_item(law, pair, rec, verts, broken, clip) {
+                    add(&mut self.load, &h);
+                }
+            }
+            return;
+        };
+        for_chunks(
+            Some(pool),
+            pairs.len(),
+            pairs,
+            &mut self.scratch,
+            &|_, pairs: &mut [Pair], s| {
+                s.hits.clear();
+                for pair in pairs {
+                    if let Some(h) = pair_item(law, pair, rec, verts, broken, &mut s.clip) {
+                        s.hits.push(h);
+                    }
+                }
+            },
+        );
+        for s in &self.scratch {
+            for h in &s.hits {
+                add(&mut self.load, h);
+            }
+        }
+    }
+
+    /// The plate's loads, then the correction of every degree of freedom with the
+    /// loads of the step; copies positions and velocities out of the integrator state
+    /// (into `pos`, `psi` and the records), leaving the rotations and world vertices
+    /// stale: what the end of a step needs (the observables read positions and
+    /// velocities; the next step's forces start from its own prediction).
+    fn plate_and_correct(&mut self, pool: Option<&ThreadPool>, scheme: Integrator) {
         let (ep, gp) = (self.params.plate_modulus, self.params.plate_damping);
+        let h = 0.5 * self.dt * self.dt;
+        let inv_dt = 1.0 / self.dt;
+        let (mass, inertia, verts) = (&self.mass, &self.inertia, &self.verts);
+        let parts = (
+            (&mut self.g[..], &mut self.load[..]),
+            &mut self.rec[..],
+            (&mut self.pos[..], &mut self.psi[..]),
+        );
+        for_chunks(
+            pool,
+            mass.len(),
+            parts,
+            &mut self.scratch,
+            &|first, ((g, load), rec, (pos, psi)), s| {
+                s.plate.clear();
+                let range = first..first + g.len();
+                let statics = mass[range.clone()].iter().zip(&inertia[range]);
+                let out = rec.iter_mut().zip(pos.iter_mut().zip(psi.iter_mut()));
+                let state = g.iter_mut().zip(load.iter_mut()).zip(statics);
+                for ((([x, y, p], l), (m, inertia)), (r, (pos, psi))) in state.zip(out) {
+                    if r.x.y - r.r_bound < 0.0 {
+                        if let Some((f, c, _)) = plate_contact(&body(r, verts), ep, gp) {
+                            s.plate.push(f);
+                            l.f.y += f;
+                            l.t += (c.x - r.x.x) * f;
+                        }
+                    }
+                    let a = l.f / *m;
+                    correct(scheme, x, a.x, h);
+                    correct(scheme, y, a.y, h);
+                    correct(scheme, p, l.t / *inertia, h);
+                    let c = Vec2::new(x[0], y[0]);
+                    *pos = c;
+                    *psi = p[0];
+                    (r.x, r.v, r.omega) =
+                        (c, Vec2::new(x[1] * inv_dt, y[1] * inv_dt), p[1] * inv_dt);
+                }
+            },
+        );
         let mut total = 0.0;
         let mut touching = false;
-        for (r, l) in self.rec.iter().zip(&mut self.load) {
-            if r.x.y - r.r_bound >= 0.0 {
-                continue;
-            }
-            if let Some((f, c, _)) = plate_contact(&body(r, &self.verts), ep, gp) {
+        for s in &self.scratch {
+            for &f in &s.plate {
                 touching = true;
-                l.f.y += f;
-                l.t += (c.x - r.x.x) * f;
                 total += f;
             }
         }
@@ -687,7 +994,7 @@ pub fn simulate_frames(
     on_frame: &mut FrameHook,
 ) -> Result<RunResult, SimError> {
     let started = Instant::now();
-    let mut w = World::new(params)?;
+    let mut w = World::with_threads(params, opts.threads)?;
     let frame_every = opts.frame_every;
     let mut frame = Snapshot::default();
     if frame_every > 0 {
