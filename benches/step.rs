@@ -5,6 +5,8 @@
 //! `-- --radius R` to time one radius only, `-- --threads N` to split each step over N
 //! threads (`World::with_threads`).
 //!
+//! The last two columns count CPU seconds (all threads) instead of wall seconds.
+//!
 //! A shared host's speed drifts (by up to 2x within minutes here), so a figure of one
 //! build alone says little about a change. To compare two builds, run their bench
 //! binaries (`target/release/deps/step-*`) at the same time, one per core
@@ -26,7 +28,9 @@ fn main() {
     let steps = arg("--steps").map_or(3000, |s| s as u64);
     let radii = arg("--radius").map_or(vec![10.0, 20.0, 30.0], |r| vec![r]);
     let threads = arg("--threads").map_or(1, |t| t as usize);
-    println!("radius_cm polygons beams threads dt_s steps seconds polygon_steps_per_second");
+    println!(
+        "radius_cm polygons beams threads dt_s steps seconds polygon_steps_per_second cpu_seconds polygon_steps_per_cpu_second"
+    );
     for radius in radii {
         let p = Params {
             radius,
@@ -41,17 +45,31 @@ fn main() {
         for _ in 0..200 {
             w.step();
         }
-        let start = Instant::now();
+        let (start, cpu0) = (Instant::now(), cpu_seconds());
         for _ in 0..steps {
             w.step();
         }
         let secs = start.elapsed().as_secs_f64();
+        let cpu = cpu_seconds() - cpu0;
         println!(
-            "{radius} {} {} {threads} {:.3e} {steps} {secs:.3} {:.3e}",
+            "{radius} {} {} {threads} {:.3e} {steps} {secs:.3} {:.3e} {cpu:.3} {:.3e}",
             w.len(),
             w.disc.beams.len(),
             w.dt,
-            w.len() as f64 * steps as f64 / secs
+            w.len() as f64 * steps as f64 / secs,
+            w.len() as f64 * steps as f64 / cpu
         );
     }
+}
+
+/// CPU seconds used by this process so far, all threads (on a loaded host the wall
+/// clock counts other processes' time too; with one thread this does not).
+fn cpu_seconds() -> f64 {
+    let mut t = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // SAFETY: clock_gettime writes one timespec into the valid pointer it is given.
+    unsafe { libc::clock_gettime(libc::CLOCK_PROCESS_CPUTIME_ID, &mut t) };
+    t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
 }

@@ -326,3 +326,44 @@ fn verify_passes_on_the_store_and_names_a_tampered_value() {
     let e = one_line_error(&d, &["verify", "rp", "--db", "none.sqlite"]);
     assert!(e.contains("no such database"), "{e}");
 }
+
+/// Jobs of an older model (as a database made by an older binary holds them): `verify`
+/// says which model made them instead of reporting mismatches, and `simulate --key`
+/// warns before replaying one.
+#[test]
+fn jobs_of_an_older_model_are_named_not_mismatched() {
+    let d = Dir::new();
+    campaign(&d);
+    let conn = db(&d.path("r.sqlite"));
+    let v = util::int(&conn, "SELECT max(model_version) FROM jobs");
+    let key = text(&conn, "SELECT key FROM jobs ORDER BY key LIMIT 1");
+    drop(conn);
+    let rw = rusqlite::Connection::open(d.path("r.sqlite")).unwrap();
+    rw.execute("UPDATE jobs SET model_version = model_version - 1", [])
+        .unwrap();
+    drop(rw);
+    let e = one_line_error(&d, &["verify", "rp", "--db", "r.sqlite", "--sample", "3"]);
+    let want = format!(
+        "3 of the 3 sampled jobs of `rp` were made by model version {}; this binary is model version {v},",
+        v - 1
+    );
+    assert!(e.contains(&want), "{e}");
+    let out = d.ok(&[
+        "simulate",
+        "--key",
+        &key[..12],
+        "--db",
+        "r.sqlite",
+        "--json",
+    ]);
+    assert!(out.contains("\"model_version\""), "{out}");
+    let o = d.run(&["simulate", "--key", &key[..12], "--db", "r.sqlite"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains(&format!(
+            "was made by model version {}; this binary implements model version {v}",
+            v - 1
+        )),
+        "{err}"
+    );
+}

@@ -75,6 +75,25 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 .with_context(|| format!("{db}: reading job {}", d.key))?,
         );
     }
+    // Results of another model differ by design: say so rather than rerun them and
+    // report every one as a mismatch.
+    let mut other: Vec<u32> = jobs
+        .iter()
+        .map(|j| j.model_version)
+        .filter(|&v| v != MODEL_VERSION)
+        .collect();
+    if !other.is_empty() {
+        let n = other.len();
+        other.sort_unstable();
+        other.dedup();
+        let versions: Vec<String> = other.iter().map(|v| v.to_string()).collect();
+        anyhow::bail!(
+            "{db}: {n} of the {} sampled jobs of `{}` were made by model version {}; this binary is model version {MODEL_VERSION}, whose results differ by design (verify them with a binary of that model, or run the campaign again with this one)",
+            jobs.len(),
+            args.campaign,
+            versions.join(", ")
+        );
+    }
     let code = crate::code_version();
     println!(
         "verify {}: {} of {} done jobs (sample seed {}) with shatter {code}, model version {MODEL_VERSION}",

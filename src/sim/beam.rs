@@ -45,6 +45,8 @@ pub struct BeamStiffness {
     pub bend: f64,
     /// `6 E_b I / l0`, dyn cm: the transverse force times `l` per unit end rotation.
     pub shear: f64,
+    /// `1 / l0`, 1/cm.
+    pub inv_l0: f64,
 }
 
 impl BeamStiffness {
@@ -55,24 +57,32 @@ impl BeamStiffness {
             axial: modulus * b.width,
             bend,
             shear: 6.0 * bend,
+            inv_l0: 1.0 / b.l0,
         }
     }
 }
 
-/// Angle from unit vector `a` to unit vector `b`, rad, in (-pi, pi]. Intact beams
-/// turn by a few degrees at most, so the common case is a short odd series of atan
-/// (|x| < 0.1: error below 1e-12); larger angles go to `atan2`.
+/// The angles from `a` to `bi` and from `a` to `bj`, rad, in (-pi, pi] (vectors of
+/// any length). Intact beams turn by a few degrees at most, so the common case is a
+/// short odd series of atan of the tangents (|x| < 0.1: error below 1e-12), both
+/// tangents with one division; larger angles go to `atan2`.
 #[inline(always)]
-fn angle_between(a: Vec2, b: Vec2) -> f64 {
-    let s = a.x * b.y - a.y * b.x;
-    let c = a.dot(&b);
-    if c > 0.0 && s.abs() < 0.1 * c {
-        let x = s / c;
-        let x2 = x * x;
-        x * (1.0 - x2 * (1.0 / 3.0 - x2 * (1.0 / 5.0 - x2 * (1.0 / 7.0 - x2 * (1.0 / 9.0)))))
+fn angles_between(a: Vec2, bi: Vec2, bj: Vec2) -> (f64, f64) {
+    let (si, ci) = (a.x * bi.y - a.y * bi.x, a.dot(&bi));
+    let (sj, cj) = (a.x * bj.y - a.y * bj.x, a.dot(&bj));
+    if ci > 0.0 && si.abs() < 0.1 * ci && cj > 0.0 && sj.abs() < 0.1 * cj {
+        let inv = 1.0 / (ci * cj);
+        (atan_series(si * cj * inv), atan_series(sj * ci * inv))
     } else {
-        s.atan2(c)
+        (si.atan2(ci), sj.atan2(cj))
     }
+}
+
+/// atan(x) for |x| < 0.1 by its odd series to x^9 (error below 1e-12).
+#[inline(always)]
+fn atan_series(x: f64) -> f64 {
+    let x2 = x * x;
+    x * (1.0 - x2 * (1.0 / 3.0 - x2 * (1.0 / 5.0 - x2 * (1.0 / 7.0 - x2 * (1.0 / 9.0)))))
 }
 
 /// Evaluates beam `b` with stiffness `k`. `d` = x_j - x_i, cm; `rot_i`, `rot_j` =
@@ -85,19 +95,19 @@ pub fn beam_load(
     rot_i: (f64, f64),
     rot_j: (f64, f64),
 ) -> BeamLoad {
-    let l0 = b.l0;
     let l = d.norm();
-    let e_t = d / l;
+    let inv_l = 1.0 / l;
+    let e_t = d * inv_l;
     let e_n = Vec2::new(-e_t.y, e_t.x);
-    // The initial chord carried along by each body; theta = angle from the chord to it.
+    // The initial chord carried along by each body; theta = angle from the chord to it
+    // (the angle from d is that from e_t: it need not wait for the square root).
     let turn =
         |(c, s): (f64, f64)| Vec2::new(c * b.dir0.x - s * b.dir0.y, s * b.dir0.x + c * b.dir0.y);
-    let theta_i = angle_between(e_t, turn(rot_i));
-    let theta_j = angle_between(e_t, turn(rot_j));
-    let eps = (l - l0) / l0;
+    let (theta_i, theta_j) = angles_between(d, turn(rot_i), turn(rot_j));
+    let eps = (l - b.l0) * k.inv_l0;
     let k_bend = k.bend;
     let axial = k.axial * eps;
-    let shear = k.shear / l * (theta_i + theta_j);
+    let shear = k.shear * inv_l * (theta_i + theta_j);
     BeamLoad {
         eps,
         theta_i,
@@ -276,12 +286,20 @@ mod tests {
     #[test]
     fn angles_wrap_and_series_matches_atan2() {
         use std::f64::consts::PI;
-        let e = Vec2::new(1.0, 0.0);
+        // The chord need not be a unit vector; either angle may take the series.
+        let e = Vec2::new(1.3, 0.0);
+        let small = Vec2::new(0.02f64.cos(), 0.02f64.sin()) * 0.9;
         for k in -2000..=2000 {
             let t = k as f64 * 1e-3 * PI;
-            let got = angle_between(e, Vec2::new(t.cos(), t.sin()));
+            let v = Vec2::new(t.cos(), t.sin()) * 1.1;
             let want = t.sin().atan2(t.cos());
-            assert!((got - want).abs() < 1e-12, "{t}: {got} vs {want}");
+            for (got, other) in [angles_between(e, v, small), {
+                let (a, b) = angles_between(e, small, v);
+                (b, a)
+            }] {
+                assert!((got - want).abs() < 1e-12, "{t}: {got} vs {want}");
+                assert!((other - 0.02).abs() < 1e-12, "{t}: {other}");
+            }
         }
         // A body turned by a full turn plus a little: theta is the little.
         let b = load(Vec2::new(1.0, 0.0), 2.0 * PI + 0.01, 0.0);

@@ -21,15 +21,20 @@ const ON_CLIP: u8 = 2;
 /// subject in place.
 const NO_FLAGS: [u8; MAX_CLIP] = [0; MAX_CLIP];
 
+/// Room in a [`ClipOutput`]: [`MAX_CLIP`] vertices and two spare slots, which a stage
+/// writes into (and ignores) once the output is full, so that it need not branch on
+/// whether to write.
+const ROOM: usize = MAX_CLIP + 2;
+
 /// The result of clipping one convex polygon by another.
 #[derive(Debug, Clone)]
 pub struct ClipOutput {
-    /// Vertices of the intersection, counter-clockwise.
-    pub pts: [Vec2; MAX_CLIP],
+    /// Vertices of the intersection, counter-clockwise (the first `n`).
+    pub pts: [Vec2; ROOM],
     /// Number of vertices in `pts`.
     pub n: usize,
     // Per vertex: CROSSING and ON_CLIP bits.
-    flags: [u8; MAX_CLIP],
+    flags: [u8; ROOM],
     // Scratch: signed distances of the source vertices to the clip edge of the stage
     // that writes into this buffer.
     dist: [f64; MAX_CLIP],
@@ -38,9 +43,9 @@ pub struct ClipOutput {
 impl Default for ClipOutput {
     fn default() -> Self {
         ClipOutput {
-            pts: [Vec2::zeros(); MAX_CLIP],
+            pts: [Vec2::zeros(); ROOM],
             n: 0,
-            flags: [0; MAX_CLIP],
+            flags: [0; ROOM],
             dist: [0.0; MAX_CLIP],
         }
     }
@@ -214,24 +219,26 @@ fn stage(pts: &[Vec2], flags: &[u8], q0: Vec2, e: Vec2, dst: &mut ClipOutput) ->
     if n_out == len {
         return Stage::Empty;
     }
+    // Without branches on the data: each edge a -> b writes its crossing (if any) and
+    // then b (if inside) at the next free slot, and moves the count only past what it
+    // keeps. The count stops at MAX_CLIP; writes beyond go to the spare slots.
     let mut cnt = 0usize;
     let (mut pa, mut sa, mut fa) = (pts[len - 1], dist[len - 1], flags[len - 1]);
     for ((&pb, &sb), &fb) in pts.iter().zip(dist.iter()).zip(flags) {
         let a_in = sa >= 0.0;
         let b_in = sb >= 0.0;
-        if a_in != b_in && cnt < MAX_CLIP {
-            let t = sa / (sa - sb);
-            dst.pts[cnt] = pa + (pb - pa) * t;
-            let a_on = fa & ON_CLIP != 0;
-            dst.flags[cnt] =
-                if a_on { 0 } else { CROSSING } | if a_in || a_on { ON_CLIP } else { 0 };
-            cnt += 1;
-        }
-        if b_in && cnt < MAX_CLIP {
-            dst.pts[cnt] = pb;
-            dst.flags[cnt] = fb;
-            cnt += 1;
-        }
+        let crosses = a_in != b_in;
+        // Not a crossing: t is not used (and may be anything, NaN included).
+        let t = sa / (sa - sb);
+        let a_on = fa & ON_CLIP;
+        let slot = cnt.min(MAX_CLIP);
+        dst.pts[slot] = pa + (pb - pa) * t;
+        dst.flags[slot] =
+            ((a_on == 0) as u8 * CROSSING) | ((a_in as u8 | (a_on != 0) as u8) * ON_CLIP);
+        cnt = (cnt + crosses as usize).min(MAX_CLIP);
+        dst.pts[cnt] = pb;
+        dst.flags[cnt] = fb;
+        cnt = (cnt + b_in as usize).min(MAX_CLIP);
         (pa, sa, fa) = (pb, sb, fb);
     }
     Stage::Cut(cnt)

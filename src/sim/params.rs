@@ -11,7 +11,7 @@ use super::SimError;
 
 /// Version of the model: bumped whenever a change alters the results of a job, so that
 /// results of older models get other job keys and are never mixed in.
-pub const MODEL_VERSION: u32 = 3;
+pub const MODEL_VERSION: u32 = 4;
 
 /// Time-integration scheme.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]

@@ -245,22 +245,26 @@ fn on_the_frictionless_plate_only_the_normal_speed_counts() {
 }
 
 /// One reference run of the current model, pinned to the bit: R = 8 cm, v0 = 1500
-/// cm/s, seed 2. The figures were printed by the model-3 binary (62b729a) before
-/// strength disorder existed; `weibull_k = 0` must reproduce them exactly. A change
-/// that alters them must bump `MODEL_VERSION` and update them.
+/// cm/s, seed 2. Model 3 (62b729a, before strength disorder) gave 425 broken beams,
+/// 104 fragments in 15036 steps, m_max 76.05739665569999 g, e_broken
+/// 76889835.52010839 erg, e_kinetic_final 520777233.36767054 erg, plate_force_max
+/// 3441843032.975784 dyn; model 4 (the faster beam arithmetic, other rounding only)
+/// breaks the same beams at the same steps, and its continuous figures below are those
+/// within 2.3e-12 relative. `weibull_k = 0` must reproduce them exactly. A change that
+/// alters them must bump `MODEL_VERSION` and update them.
 #[test]
 fn without_disorder_the_reference_run_is_reproduced_to_the_bit() {
     assert_eq!(
-        MODEL_VERSION, 3,
+        MODEL_VERSION, 4,
         "new model version: update the reference figures"
     );
     let r = run(8.0, 1500.0, 2, &[("weibull_k", "0")]);
     assert_eq!((r.n_polygons, r.n_beams), (221, 606));
     assert_eq!((r.n_broken, r.n_fragments, r.steps), (425, 104, 15036));
     assert_eq!(r.m_max.to_bits(), 76.05739665569999f64.to_bits());
-    assert_eq!(r.e_broken.to_bits(), 76889835.52010839f64.to_bits());
-    assert_eq!(r.e_kinetic_final.to_bits(), 520777233.36767054f64.to_bits());
-    assert_eq!(r.plate_force_max.to_bits(), 3441843032.975784f64.to_bits());
+    assert_eq!(r.e_broken.to_bits(), 76889835.52009715f64.to_bits());
+    assert_eq!(r.e_kinetic_final.to_bits(), 520777233.3688722f64.to_bits());
+    assert_eq!(r.plate_force_max.to_bits(), 3441843032.9758053f64.to_bits());
 }
 
 /// Strength disorder changes what breaks but not the lattice of the seed.
