@@ -245,22 +245,26 @@ fn on_the_frictionless_plate_only_the_normal_speed_counts() {
 }
 
 /// One reference run of the current model, pinned to the bit: R = 8 cm, v0 = 1500
-/// cm/s, seed 2. The figures were printed by the model-3 binary (62b729a) before
-/// strength disorder existed; `weibull_k = 0` must reproduce them exactly. A change
-/// that alters them must bump `MODEL_VERSION` and update them.
+/// cm/s, seed 2. Model 3 (62b729a, before strength disorder) gave 425 broken beams,
+/// 104 fragments in 15036 steps, m_max 76.05739665569999 g, e_broken
+/// 76889835.52010839 erg, e_kinetic_final 520777233.36767054 erg, plate_force_max
+/// 3441843032.975784 dyn; model 4 (the faster beam arithmetic, other rounding only)
+/// breaks the same beams at the same steps, and its continuous figures below are those
+/// within 2.3e-12 relative. `weibull_k = 0` must reproduce them exactly. A change that
+/// alters them must bump `MODEL_VERSION` and update them.
 #[test]
 fn without_disorder_the_reference_run_is_reproduced_to_the_bit() {
     assert_eq!(
-        MODEL_VERSION, 3,
+        MODEL_VERSION, 4,
         "new model version: update the reference figures"
     );
     let r = run(8.0, 1500.0, 2, &[("weibull_k", "0")]);
     assert_eq!((r.n_polygons, r.n_beams), (221, 606));
     assert_eq!((r.n_broken, r.n_fragments, r.steps), (425, 104, 15036));
     assert_eq!(r.m_max.to_bits(), 76.05739665569999f64.to_bits());
-    assert_eq!(r.e_broken.to_bits(), 76889835.52010839f64.to_bits());
-    assert_eq!(r.e_kinetic_final.to_bits(), 520777233.36767054f64.to_bits());
-    assert_eq!(r.plate_force_max.to_bits(), 3441843032.975784f64.to_bits());
+    assert_eq!(r.e_broken.to_bits(), 76889835.52009715f64.to_bits());
+    assert_eq!(r.e_kinetic_final.to_bits(), 520777233.3688722f64.to_bits());
+    assert_eq!(r.plate_force_max.to_bits(), 3441843032.9758053f64.to_bits());
 }
 
 /// Strength disorder changes what breaks but not the lattice of the seed.
@@ -340,4 +344,50 @@ fn frames_come_on_schedule_and_change_nothing() {
     let first = seen.first().unwrap();
     assert!(first.4.abs() < 1e-9 * 800.0 * first.2 as f64, "{}", first.4);
     assert!(plain.n_broken > 0, "a run that breaks");
+}
+
+/// One run split over 1, 2 and 3 threads gives the same results bit for bit: every
+/// observable, the fragment of every polygon, and the whole state at two times (a
+/// breaking impact, oblique, with beam damping, so that every force path is used).
+#[test]
+fn the_thread_count_changes_no_bit() {
+    let p = Params {
+        radius: 8.0,
+        v0: 1500.0,
+        theta: 70.0,
+        seed: 2,
+        beam_damping: 1e3,
+        ..Params::default()
+    };
+    let bits = |s: &Snapshot| {
+        let mut v: Vec<u64> = vec![s.t.to_bits(), s.step];
+        for a in [&s.x, &s.y, &s.psi, &s.vx, &s.vy, &s.omega] {
+            v.extend(a.iter().map(|x| x.to_bits()));
+        }
+        v.extend(s.broken.iter().map(|&k| k as u64));
+        v
+    };
+    let go = |threads: usize| {
+        let opts = RunOptions {
+            snapshots: vec![2e-4, 1e-3],
+            threads,
+            ..RunOptions::default()
+        };
+        let r = simulate(&p, &opts).unwrap();
+        let mut v = serde_json::to_value(&r).unwrap();
+        let m = v.as_object_mut().unwrap();
+        m.remove("wall_seconds");
+        m.remove("polygon_steps_per_second");
+        let snaps: Vec<Vec<u64>> = r.snapshots.iter().map(bits).collect();
+        (v.to_string(), r.polygon_fragment.clone(), snaps, r.n_broken)
+    };
+    let one = go(1);
+    assert!(one.3 > 100, "a run that breaks: {} beams", one.3);
+    assert_eq!(one.2.len(), 2);
+    for threads in [2, 3] {
+        let other = go(threads);
+        assert!(one.0 == other.0, "{threads} threads: other observables");
+        assert_eq!(one.1, other.1, "{threads} threads: other fragments");
+        assert!(one.2 == other.2, "{threads} threads: another state");
+    }
 }
