@@ -1,23 +1,46 @@
-//! Fits and estimators over stored results: critical point, log-fits, power-law
-//! exponent, velocity-distribution collapse, the spread of curves over impact angles.
-//! Pure computation on plain slices and structs (the report module fills them from
-//! SQL); every estimate carries an uncertainty and all randomness is seeded.
+//! Fits and estimators over stored results. The estimators (critical point, log-fits,
+//! power-law exponent, velocity-distribution collapse, the spread of curves over
+//! impact angles) work on plain slices and structs; the campaign analysis configures
+//! them over the dataset of a campaign ([`dataset`], [`seeds`]): the fits of each
+//! (R, theta) group ([`group_fits`]), the velocity scaling ([`scaling`]), the collapse
+//! onto v_n ([`vn_collapse`]) and the plate timing ([`plate_timing`]), all gathered in
+//! [`Fits`]. Why an estimate is missing is a typed reason ([`Missing`]); the report
+//! words it. Pure computation: no SQL, no files; every estimate carries an
+//! uncertainty and all randomness is seeded.
 
 pub mod collapse;
 pub mod critical;
 pub mod curves;
+pub mod dataset;
 pub mod error;
+pub mod fit_options;
+pub mod fits;
+pub mod group_fits;
 pub mod logfit;
+pub mod missing;
 pub mod optimize;
+pub mod plate_timing;
 pub mod powerlaw;
 #[cfg(test)]
 mod powerlaw_crosscheck;
+pub mod scaling;
+pub mod seeds;
 pub mod stats;
+pub mod vn_collapse;
 
 pub use collapse::{collapse, Collapse, CollapseGroup, CollapseOptions, ScalingForm};
 pub use critical::{critical_point, CriticalMethod, CriticalPoint, CriticalRun, LocateOptions};
 pub use curves::{curve_spread, CurvePoint, CurveSpread};
+pub use dataset::{by_velocity, CampaignData, Levels};
 pub use error::{AnalysisError, Result};
+pub use fit_options::FitOptions;
+pub use fits::{fit_all, Fits};
+pub use group_fits::{GroupFits, TauAt};
 pub use logfit::{fit_log_linear, fit_side, LogLinearFit, Observation, Side, SideFit};
+pub use missing::{Estimate, Missing};
+pub use plate_timing::PlateTiming;
 pub use powerlaw::{fit_binned, fit_mle, BinnedFit, BinnedOptions, MleFit, MleOptions};
+pub use scaling::{collapse_of, CollapseFit, Scaling, MIN_COLLAPSE_GROUPS};
+pub use seeds::{PointStats, Stat};
 pub use stats::{LineFit, Summary};
+pub use vn_collapse::{MatchedCollapse, SpreadAgainst, VnCollapse, COLLAPSE_OBSERVABLES};

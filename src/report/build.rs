@@ -8,16 +8,18 @@ use std::path::{Path, PathBuf};
 
 use rusqlite::Connection;
 
-use super::data::{load_details, load_scoped, swept_keys, CampaignData};
 use super::distributions::{mass_figures, velocity_figures};
 use super::error::{write_file, ReportError, Result};
 use super::figures::{choose, crack_figures, observable_figures, series_figures, FigureSet};
-use super::fits::{fit_all, to_json, FitOptions, Fits, GroupFits};
+use super::fits::FitsJson;
 use super::markdown::{render, ReportParts};
-use super::model_points::write_model_report;
 use super::tables::{
     critical_table, log_fit_table, missing_table, plate_timing_table, points_table, scaling_table,
     tau_table, vn_collapse_matched_table, vn_collapse_table,
+};
+use crate::analysis::{fit_all, CampaignData, FitOptions, Fits, GroupFits};
+use crate::store::campaign_results::{
+    campaign_names, load_details, read_campaign, read_grid, read_info, GridStatus,
 };
 
 /// The file, in a report's folder, that lists the files the report wrote.
@@ -46,22 +48,34 @@ pub struct ReportSummary {
     pub tables: usize,
 }
 
-/// Writes the report of campaign `name` from `conn` into `dir` (created if needed).
-/// `db` names the database in the report.
-/// A campaign that sweeps model parameters gets a report per model point, each in
-/// a folder of its own, and a summary ([`write_model_report`]).
-pub fn write_report(
+/// The dataset of the jobs `scope` of campaign `name` (all of its jobs for `None`).
+/// Errors if the campaign does not exist or has no finished run; `db` names the
+/// database in messages.
+pub fn load(
     conn: &Connection,
     name: &str,
     db: &str,
-    dir: &Path,
-    opts: &FitOptions,
-) -> Result<ReportSummary> {
-    let swept = swept_keys(conn, name)?;
-    if !swept.is_empty() {
-        return write_model_report(conn, name, db, dir, opts, &swept);
+    scope: Option<&[String]>,
+) -> Result<CampaignData> {
+    let Some(info) = read_info(conn, name, db)? else {
+        return Err(ReportError::UnknownCampaign {
+            name: name.to_string(),
+            db: db.to_string(),
+            known: campaign_names(conn)?,
+        });
+    };
+    let grid = read_grid(conn, name, scope)?;
+    let total = |f: fn(&GridStatus) -> usize| grid.iter().map(f).sum::<usize>();
+    if total(|g| g.done) == 0 {
+        return Err(ReportError::NoRuns {
+            name: name.to_string(),
+            jobs: total(|g| g.jobs),
+            pending: total(|g| g.pending),
+            running: total(|g| g.running),
+            failed: total(|g| g.failed),
+        });
     }
-    write_single(conn, name, db, dir, opts, None).map(|(summary, _, _)| summary)
+    Ok(CampaignData::new(read_campaign(conn, info, grid, scope)?))
 }
 
 /// Writes the report of the jobs `scope` of campaign `name` (all of them for `None`)
@@ -74,17 +88,16 @@ pub fn write_single(
     opts: &FitOptions,
     scope: Option<&[String]>,
 ) -> Result<(ReportSummary, CampaignData, Fits)> {
-    let data = load_scoped(conn, name, db, scope)?;
+    let data = load(conn, name, db, scope)?;
     let fits = fit_all(&data, opts);
-    let json = to_json(name, &data, &fits);
+    let model = FitsJson::new(name, &data, &fits);
     std::fs::create_dir_all(dir).map_err(|source| ReportError::Io {
         path: dir.display().to_string(),
         source,
     })?;
     clear_previous(dir, name)?;
     let mut written = vec!["fits.json".to_string()];
-    let pretty = serde_json::to_string_pretty(&json).unwrap_or_else(|_| json.to_string());
-    write_file(&dir.join("fits.json"), &(pretty + "\n"))?;
+    write_file(&dir.join("fits.json"), &model.to_text())?;
 
     let all_points: Vec<_> = data.points.iter().collect();
     let points = points_table(
@@ -136,7 +149,7 @@ pub fn write_single(
     let md = render(&ReportParts {
         data: &data,
         fits: &fits,
-        json: &json,
+        notes: &model.notes,
         missing: &missing,
         critical: &critical,
         nf: &nf,
@@ -160,7 +173,7 @@ pub fn write_single(
         incomplete_points: missing.rows.len(),
         figures: set.made.len(),
         missing_figures: set.missing.len(),
-        notes: json["notes"].as_array().map_or(0, Vec::len),
+        notes: model.notes.len(),
         tables: tables.len(),
     };
     Ok((summary, data, fits))
@@ -242,6 +255,35 @@ pub(crate) fn clear_previous(dir: &Path, name: &str) -> Result<()> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::store::campaign_results::testdb::{empty, insert, FakeRun};
+
+    #[test]
+    fn unknown_and_empty_campaigns_are_errors() {
+        let conn = empty();
+        let run = FakeRun {
+            radius: 3.0,
+            theta: 90.0,
+            v0: 100.0,
+            seed: 1,
+            m_max: 1.0,
+            m_2nd: 1.0,
+            n_fragments: 3,
+            damage: 0.1,
+            plate_force: 1.0,
+            fragments: vec![(1.0, 0.0, 1.0)],
+        };
+        insert(&conn, "empty", &[], &[run]);
+        let e = load(&conn, "nope", "mem", None).unwrap_err().to_string();
+        assert!(
+            e.contains("no campaign named `nope`") && e.contains("empty"),
+            "{e}"
+        );
+        let e = load(&conn, "empty", "mem", None).unwrap_err().to_string();
+        assert!(
+            e.contains("no finished runs") && e.contains("1 pending"),
+            "{e}"
+        );
+    }
 
     #[test]
     fn only_the_files_of_the_manifest_are_removed() {

@@ -12,14 +12,13 @@
 //! on the plot; a collapsed density is that of
 //! u = (v + lambda p) p^-a, which is p^a n(v).
 
-use super::data::CampaignData;
 use super::error::Result;
 use super::figures::{fmt_short, tag, theta_label, FigureSet, Section};
-use super::fits::{by_velocity, collapse_of, CollapseFit, Estimate, Fits};
 use super::plots::{AxisScale, Plot, PlotPoint, Series, SeriesStyle};
 use super::tables::{fmt_est, fmt_num};
 use crate::analysis::collapse::rescale;
 use crate::analysis::powerlaw::{log_histogram, pool_without_largest};
+use crate::analysis::{by_velocity, collapse_of, CampaignData, CollapseFit, Estimate, Fits};
 
 /// Most velocities drawn on one histogram plot.
 const MAX_CURVES: usize = 8;
@@ -198,7 +197,11 @@ fn velocity_pair(
     let comp = if y { "v_y" } else { "v_x" };
     let raw_title = format!("n({comp}) per {}, {at}", control.0);
     let Ok(cf) = fit else {
-        let why = fit.as_ref().err().cloned().unwrap_or_default();
+        let why = fit
+            .as_ref()
+            .err()
+            .map(|e| e.to_string())
+            .unwrap_or_default();
         set.miss(Section::Velocities, raw_title, why);
         return Ok(());
     };
@@ -264,7 +267,7 @@ fn velocity_pair(
                 runs,
             )?;
         }
-        Err(e) => set.miss(Section::Velocities, title, e),
+        Err(e) => set.miss(Section::Velocities, title, e.to_string()),
     }
     Ok(())
 }

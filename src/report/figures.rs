@@ -11,13 +11,12 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use super::data::{CampaignData, JobDetail, PointStats, Stat};
 use super::error::{write_file, Result};
-use super::fits::{Fits, GroupFits};
 use super::pictures;
 use super::plots::{write_svg, AxisScale, Plot, PlotError, PlotPoint, Series, SeriesStyle};
-use crate::analysis::{LogLinearFit, SideFit};
+use crate::analysis::{CampaignData, Fits, GroupFits, LogLinearFit, PointStats, SideFit, Stat};
 use crate::sim::{label_fragments, Disc, Params};
+use crate::store::campaign_results::JobDetail;
 
 /// Where a figure belongs in the report.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord)]

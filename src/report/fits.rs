@@ -1,1118 +1,631 @@
-//! Runs the estimators of [`crate::analysis`] over a loaded campaign and assembles
-//! `fits.json`.
-//!
-//! Per (R, theta): the critical point by the three criteria (per-seed values
-//! normalised by m_tot, bootstrap over seeds); the *primary* critical point used
-//! downstream is the first of m_2nd peak, M2/M1 peak, m_max inflection that could be
-//! located. With it: the N_f and d log/linear fits on both sides, and tau (log-binned
-//! least squares and maximum likelihood) at the grid velocity nearest v0_c and at
-//! every grid velocity above it, from the fragments pooled over seeds without each
-//! run's largest. Across the campaign: the velocity-distribution collapse exponents
-//! (docs/MODEL.md section 6) over the velocities at or above v_c, at the largest angle and
-//! the largest radius that has at least three of them; gamma and lambda2 over R at the
-//! velocity nearest 400 cm/s (the paper's) that the most radii (at least three) share
-//! at or above their v_c. With two groups a shift and a scale line any two
-//! distributions up, so fewer are refused; so is an exponent on the edge of the
-//! scanned range.
-//!
-//! Per radius with runs at two or more angles: how well the seed-mean curves of
-//! m_max, m_2nd, M2/M1, N_f and d over the angles collapse onto one against v_n and
-//! against v0 ([`curve_spread`]). Per grid point: the timing of the plate-force peak
-//! against the kinetic-energy minimum, the peak and the contact duration, averaged
-//! over the seeds.
-//!
-//! An estimate that cannot be made is kept as its reason: in `fits.json` its numbers
-//! are `null` and a `notes` entry says why.
+//! `fits.json`, the report's model of every fit of a campaign: one row per entry of
+//! each of its tables (a missing number is `None`, `null` in the JSON) and the notes
+//! that say why each number is missing, all derived from [`Fits`] and serialised with
+//! serde (through [`serde_json::Value`], whose objects keep their keys sorted).
 
-use serde_json::{json, Map, Value};
+use serde::Serialize;
+use serde_json::Value;
 
-use super::data::{CampaignData, PointStats, RunRow, Stat};
-use super::tables::fmt_num;
-use crate::analysis::powerlaw::pool_without_largest;
 use crate::analysis::{
-    collapse, critical_point, curve_spread, fit_binned, fit_log_linear, fit_mle, BinnedFit,
-    BinnedOptions, Collapse, CollapseGroup, CollapseOptions, CriticalMethod, CriticalPoint,
-    CriticalRun, CurvePoint, LocateOptions, LogLinearFit, MleFit, MleOptions, Observation,
-    ScalingForm, SideFit, Summary,
+    collapse_of, CampaignData, CriticalPoint, Estimate, Fits, GroupFits, LogLinearFit, Missing,
+    SideFit, Stat, TauAt, VnCollapse,
 };
-
-/// An estimate, or the reason it could not be made.
-pub type Estimate<T> = std::result::Result<T, String>;
-
-/// Sizes of the resampling of the estimators (the report's speed knob).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct FitOptions {
-    /// Bootstrap replicates of the critical point (default: 200).
-    pub critical_bootstrap: usize,
-    /// Goodness-of-fit replicates of the tau MLE at the critical velocity (default:
-    /// 100); above it 0 (no p-value) to keep the report fast.
-    pub gof_replicates: usize,
-    /// Bootstrap replicates of the velocity collapse (default: 40).
-    pub collapse_bootstrap: usize,
-    /// The velocity at which gamma and lambda2 are sought over R (cm/s; default:
-    /// 400, the paper's): the common velocity nearest it is used.
-    pub radius_scaling_v0: f64,
-}
-
-impl Default for FitOptions {
-    fn default() -> Self {
-        FitOptions {
-            critical_bootstrap: 200,
-            gof_replicates: 100,
-            collapse_bootstrap: 40,
-            radius_scaling_v0: 400.0,
-        }
-    }
-}
-
-/// tau at one velocity by both estimators.
-#[derive(Debug, Clone)]
-pub struct TauAt {
-    /// Impact speed (cm/s).
-    pub v0: f64,
-    /// Whether this is the grid velocity nearest the critical point.
-    pub at_critical: bool,
-    /// Runs pooled.
-    pub runs: usize,
-    /// Pooled fragment masses without each run's largest (g).
-    pub masses: Vec<f64>,
-    /// Least squares on the log-binned histogram.
-    pub ls: Estimate<BinnedFit>,
-    /// Maximum likelihood.
-    pub mle: Estimate<MleFit>,
-}
-
-/// The fits of one (R, theta).
-#[derive(Debug, Clone)]
-pub struct GroupFits {
-    /// Disc radius R (cm).
-    pub radius: f64,
-    /// Impact angle (degrees).
-    pub theta: f64,
-    /// Indices into [`CampaignData::runs`] of this group's runs.
-    pub runs: Vec<usize>,
-    /// Typical polygon mass m_tot / N_polygons, averaged over the runs (g).
-    pub unit_mass: f64,
-    /// The critical point by each criterion.
-    pub critical: Vec<(CriticalMethod, Estimate<CriticalPoint>)>,
-    /// The primary critical point (see the module docs).
-    pub primary: Estimate<CriticalPoint>,
-    /// N_f fits.
-    pub nf: Estimate<LogLinearFit>,
-    /// Damage fits.
-    pub damage: Estimate<LogLinearFit>,
-    /// tau per velocity (empty when there is no critical point).
-    pub tau: Vec<TauAt>,
-}
-
-/// One collapse fit with what it was made on.
-#[derive(Debug, Clone)]
-pub struct CollapseFit {
-    /// The control values (v0 in cm/s, or R in cm) of the groups.
-    pub controls: Vec<f64>,
-    /// The runs (indices into [`CampaignData::runs`]) of each group.
-    pub members: Vec<Vec<usize>>,
-    /// The fit.
-    pub fit: Estimate<Collapse>,
-}
-
-/// The velocity-distribution scaling.
-#[derive(Debug, Clone)]
-pub struct Scaling {
-    /// The radius of the v0 collapse (cm), if any.
-    pub radius: Option<f64>,
-    /// The angle of both collapses (degrees), if any.
-    pub theta: Option<f64>,
-    /// n(v_x) over v0: alpha.
-    pub vx: Estimate<CollapseFit>,
-    /// n(v_y) over v0: beta, lambda1.
-    pub vy: Estimate<CollapseFit>,
-    /// The common v0 of the collapse over R (cm/s), if any.
-    pub v0: Option<f64>,
-    /// n(v_y) over R: gamma, lambda2.
-    pub vy_radius: Estimate<CollapseFit>,
-}
-
-/// The spread of one observable's curves over the angles, against one speed.
-#[derive(Debug, Clone, PartialEq)]
-pub struct SpreadAgainst {
-    /// Evaluation points on the overlap range.
-    pub points: usize,
-    /// The overlap range of the speed (cm/s), if the curves overlap.
-    pub range: Option<(f64, f64)>,
-    /// The dimensionless spread (0: a perfect collapse).
-    pub spread: Estimate<f64>,
-    /// The seed noise on the same scale (dimensionless).
-    pub noise: Estimate<f64>,
-}
-
-/// How well one observable collapses onto one curve over the angles at one radius,
-/// against v_n and against v0.
-#[derive(Debug, Clone, PartialEq)]
-pub struct VnCollapse {
-    /// Disc radius R (cm).
-    pub radius: f64,
-    /// The observable, named as in the tables (`m_max/m_tot`, ..., `d`).
-    pub observable: &'static str,
-    /// The angles with runs at this radius (degrees, descending).
-    pub angles: Vec<f64>,
-    /// Against v_n = v0 sin(theta).
-    pub vn: SpreadAgainst,
-    /// Against v0.
-    pub v0: SpreadAgainst,
-    /// spread_vn / spread_v0 (< 1: v_n collapses the curves better than v0).
-    pub ratio: Estimate<f64>,
-}
-
-impl VnCollapse {
-    /// The seed noise reported with the collapse: the one on the v_n overlap range.
-    pub fn noise(&self) -> &Estimate<f64> {
-        &self.vn.noise
-    }
-}
-
-/// The seed mean (and standard error) of one observable at a grid point.
-pub type PointObservable = fn(&PointStats) -> &Stat;
-
-/// The observables whose collapse onto v_n is measured: name (as in the tables) and
-/// the seed mean at a grid point.
-pub const COLLAPSE_OBSERVABLES: [(&str, PointObservable); 5] = [
-    ("m_max/m_tot", |p| &p.m_max),
-    ("m_2nd/m_tot", |p| &p.m_2nd),
-    ("(M2/M1)/m_tot", |p| &p.m_avg),
-    ("N_f", |p| &p.n_fragments),
-    ("d", |p| &p.damage),
-];
-
-/// Plate force and kinetic energy over time at one grid point, over its seeds. Times
-/// in s; a mean over the runs that have what it needs (a stored time series, a
-/// positive plate force), or why there is none.
-#[derive(Debug, Clone, PartialEq)]
-pub struct PlateTiming {
-    /// Disc radius R (cm).
-    pub radius: f64,
-    /// Impact angle (degrees).
-    pub theta: f64,
-    /// Impact speed v0 (cm/s).
-    pub v0: f64,
-    /// Normal speed v_n (cm/s).
-    pub vn: f64,
-    /// Finished runs (seeds).
-    pub runs: usize,
-    /// Time of the plate-force peak (s).
-    pub t_fmax: Stat,
-    /// Time of the kinetic-energy minimum of the series (s).
-    pub t_ekmin: Estimate<Stat>,
-    /// t_ekmin - t_fmax per run (s).
-    pub dt: Estimate<Stat>,
-    /// Plate-force peak (dyn per cm of thickness).
-    pub f_max: Stat,
-    /// Kinetic-energy minimum over E0 (mean; dimensionless).
-    pub ek_min_over_e0: Estimate<f64>,
-    /// Last minus first sample time with a positive plate force (s).
-    pub contact: Estimate<Stat>,
-    /// Mean interval between the series' samples (s): the resolution of t_ekmin and
-    /// of the contact duration.
-    pub sample: Estimate<f64>,
-}
-
-/// Every fit of a campaign.
-#[derive(Debug, Clone)]
-pub struct Fits {
-    /// Per (R, theta), ordered by R, then theta descending.
-    pub groups: Vec<GroupFits>,
-    /// The velocity scaling.
-    pub scaling: Scaling,
-    /// The collapse onto v_n, per radius with two or more angles and observable.
-    pub vn_collapse: Vec<VnCollapse>,
-    /// The same over the seeds that every grid point of the radius has.
-    pub vn_collapse_matched: Vec<MatchedCollapse>,
-    /// Plate force and kinetic-energy timing per grid point.
-    pub plate_timing: Vec<PlateTiming>,
-}
-
-/// Splits the (sorted) runs into (R, theta) groups: (radius, theta, run indices).
-pub fn groups(runs: &[RunRow]) -> Vec<(f64, f64, Vec<usize>)> {
-    let mut out: Vec<(f64, f64, Vec<usize>)> = Vec::new();
-    for (i, r) in runs.iter().enumerate() {
-        match out.last_mut() {
-            Some((rad, th, v)) if *rad == r.radius && *th == r.theta => v.push(i),
-            _ => out.push((r.radius, r.theta, vec![i])),
-        }
-    }
-    out
-}
-
-/// Values of a control parameter (v0 or R), each with its run indices.
-pub(crate) type Levels = Vec<(f64, Vec<usize>)>;
-
-/// The distinct v0 of `idx` (ascending) with the run indices at each.
-pub(crate) fn by_velocity(runs: &[RunRow], idx: &[usize]) -> Levels {
-    let mut sorted = idx.to_vec();
-    sorted.sort_by(|&a, &b| runs[a].v0.total_cmp(&runs[b].v0));
-    let mut out: Vec<(f64, Vec<usize>)> = Vec::new();
-    for i in sorted {
-        match out.last_mut() {
-            Some((v, list)) if *v == runs[i].v0 => list.push(i),
-            _ => out.push((runs[i].v0, vec![i])),
-        }
-    }
-    out
-}
-
-/// Runs every estimator on `data`.
-pub fn fit_all(data: &CampaignData, opts: &FitOptions) -> Fits {
-    let groups: Vec<GroupFits> = groups(&data.runs)
-        .into_iter()
-        .map(|(radius, theta, idx)| fit_group(data, radius, theta, idx, opts))
-        .collect();
-    let scaling = fit_scaling(data, &groups, opts);
-    Fits {
-        groups,
-        scaling,
-        vn_collapse: vn_collapse(&data.points),
-        vn_collapse_matched: vn_collapse_matched(&data.runs),
-        plate_timing: plate_timing(data),
-    }
-}
-
-/// The distinct values of `values`, ascending.
-fn ascending(values: impl Iterator<Item = f64>) -> Vec<f64> {
-    let mut v: Vec<f64> = values.collect();
-    v.sort_by(f64::total_cmp);
-    v.dedup();
-    v
-}
-
-/// The collapse onto v_n of every observable in [`COLLAPSE_OBSERVABLES`], at every
-/// radius of `points` with two or more angles.
-pub fn vn_collapse(points: &[PointStats]) -> Vec<VnCollapse> {
-    let mut out = Vec::new();
-    for radius in ascending(points.iter().map(|p| p.radius)) {
-        let at: Vec<&PointStats> = points.iter().filter(|p| p.radius == radius).collect();
-        let mut angles: Vec<f64> = at.iter().map(|p| p.theta).collect();
-        angles.sort_by(|a, b| b.total_cmp(a));
-        angles.dedup();
-        if angles.len() < 2 {
-            continue;
-        }
-        for (observable, stat) in COLLAPSE_OBSERVABLES {
-            let against = |x: fn(&PointStats) -> f64| -> SpreadAgainst {
-                let curves: Vec<Vec<CurvePoint>> = angles
-                    .iter()
-                    .map(|&th| {
-                        at.iter()
-                            .filter(|p| p.theta == th)
-                            .map(|p| CurvePoint {
-                                x: x(p),
-                                y: stat(p).mean,
-                                se: stat(p).se,
-                            })
-                            .collect()
-                    })
-                    .collect();
-                match curve_spread(&curves) {
-                    Ok(c) => SpreadAgainst {
-                        points: c.points,
-                        range: c.range,
-                        spread: c.spread.map_err(|e| e.to_string()),
-                        noise: c.noise.map_err(|e| e.to_string()),
-                    },
-                    Err(e) => SpreadAgainst {
-                        points: 0,
-                        range: None,
-                        spread: Err(e.to_string()),
-                        noise: Err(e.to_string()),
-                    },
-                }
-            };
-            let vn = against(|p| p.vn);
-            let v0 = against(|p| p.v0);
-            let ratio = match (&vn.spread, &v0.spread) {
-                (Ok(a), Ok(b)) if *b > 0.0 => Ok(a / b),
-                (Ok(_), Ok(_)) => Err("the spread against v0 is 0".to_string()),
-                (Err(e), _) => Err(format!("no spread against v_n: {e}")),
-                (_, Err(e)) => Err(format!("no spread against v0: {e}")),
-            };
-            out.push(VnCollapse {
-                radius,
-                observable,
-                angles: angles.clone(),
-                vn,
-                v0,
-                ratio,
-            });
-        }
-    }
-    out
-}
-
-/// The collapse onto v_n of one radius over a set of seeds.
-#[derive(Debug, Clone)]
-pub struct MatchedCollapse {
-    /// The seeds (ascending) that have a finished run at every grid point of the radius.
-    pub seeds: Vec<i64>,
-    /// The collapse over those seeds' runs only.
-    pub collapse: VnCollapse,
-}
-
-/// The seeds (ascending) with a finished run at every grid point (theta, v0) that the
-/// runs `runs` of radius `radius` have.
-pub fn common_seeds(runs: &[RunRow], radius: f64) -> Vec<i64> {
-    let at: Vec<&RunRow> = runs.iter().filter(|r| r.radius == radius).collect();
-    let mut points: Vec<(f64, f64)> = at.iter().map(|r| (r.theta, r.v0)).collect();
-    points.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.total_cmp(&b.1)));
-    points.dedup();
-    let mut seeds: Vec<i64> = at.iter().map(|r| r.seed).collect();
-    seeds.sort_unstable();
-    seeds.dedup();
-    seeds.retain(|&s| {
-        points.iter().all(|&(th, v0)| {
-            at.iter()
-                .any(|r| r.seed == s && r.theta == th && r.v0 == v0)
-        })
-    });
-    seeds
-}
-
-/// Seed means per grid point of radius `radius` over the runs of `seeds` only, ordered
-/// as [`PointStats`] are (theta descending, then v0).
-pub fn points_over(runs: &[RunRow], radius: f64, seeds: &[i64]) -> Vec<PointStats> {
-    let chosen: Vec<&RunRow> = runs
-        .iter()
-        .filter(|r| r.radius == radius && seeds.contains(&r.seed))
-        .collect();
-    chosen
-        .chunk_by(|a, b| a.theta == b.theta && a.v0 == b.v0)
-        .map(|at| {
-            let stat =
-                |f: fn(&RunRow) -> f64| stat_all(&at.iter().map(|r| f(r)).collect::<Vec<_>>());
-            PointStats {
-                radius,
-                theta: at[0].theta,
-                v0: at[0].v0,
-                vn: stat(|r| r.vn).mean,
-                runs: at.len(),
-                specific_energy: stat(|r| r.specific_energy).mean,
-                m_max: stat(|r| r.m_max / r.m_total),
-                m_2nd: stat(|r| r.m_2nd / r.m_total),
-                m_avg: stat(|r| r.m_avg / r.m_total),
-                n_fragments: stat(|r| r.n_fragments as f64),
-                damage: stat(|r| r.damage_ratio),
-                e_kinetic: stat(|r| r.e_kinetic_over_e0),
-                plate_force: stat(|r| r.plate_force_max),
-            }
-        })
-        .collect()
-}
-
-/// [`vn_collapse`] per radius over the seeds that every grid point of the radius has
-/// ([`common_seeds`]): the seed scatter then cancels between the angles (radii
-/// without such a seed are left out).
-pub fn vn_collapse_matched(runs: &[RunRow]) -> Vec<MatchedCollapse> {
-    let mut out = Vec::new();
-    for radius in ascending(runs.iter().map(|r| r.radius)) {
-        let seeds = common_seeds(runs, radius);
-        if seeds.is_empty() {
-            continue;
-        }
-        let points = points_over(runs, radius, &seeds);
-        for collapse in vn_collapse(&points) {
-            out.push(MatchedCollapse {
-                seeds: seeds.clone(),
-                collapse,
-            });
-        }
-    }
-    out
-}
-
-/// Mean and standard error of `values`, or `why` when there are none.
-fn stat_of(values: &[f64], why: &str) -> Estimate<Stat> {
-    Summary::of(values)
-        .map(|s| Stat {
-            mean: s.mean,
-            se: s.std_err,
-        })
-        .ok_or_else(|| why.to_string())
-}
-
-/// [`stat_of`] for values known to be there (a grid point's runs); NaN for none.
-fn stat_all(values: &[f64]) -> Stat {
-    stat_of(values, "").unwrap_or(Stat {
-        mean: f64::NAN,
-        se: None,
-    })
-}
-
-/// Plate force and kinetic-energy timing per grid point (R, theta, v0) of `data`.
-pub fn plate_timing(data: &CampaignData) -> Vec<PlateTiming> {
-    let mut out: Vec<PlateTiming> = Vec::new();
-    let mut start = 0;
-    while start < data.runs.len() {
-        let r0 = &data.runs[start];
-        let end = start
-            + data.runs[start..]
-                .iter()
-                .take_while(|r| r.radius == r0.radius && r.theta == r0.theta && r.v0 == r0.v0)
-                .count();
-        let idx: Vec<usize> = (start..end).collect();
-        start = end;
-        let runs: Vec<&RunRow> = idx.iter().map(|&i| &data.runs[i]).collect();
-        let with_series: Vec<(&RunRow, &super::data::SeriesSummary)> = idx
-            .iter()
-            .filter_map(|&i| data.series[i].as_ref().map(|s| (&data.runs[i], s)))
-            .collect();
-        let none = format!("none of the {} runs has a stored time series", runs.len());
-        let values = |f: fn(&RunRow) -> f64| -> Vec<f64> { runs.iter().map(|r| f(r)).collect() };
-        let t_fmax_all = values(|r| r.t_plate_force_max);
-        let f_max_all = values(|r| r.plate_force_max);
-        let t_ek: Vec<f64> = with_series.iter().map(|(_, s)| s.t_e_kinetic_min).collect();
-        let dt: Vec<f64> = with_series
-            .iter()
-            .map(|(r, s)| s.t_e_kinetic_min - r.t_plate_force_max)
-            .collect();
-        let ek: Vec<f64> = with_series
-            .iter()
-            .filter(|(r, _)| r.e0 > 0.0)
-            .map(|(r, s)| s.e_kinetic_min / r.e0)
-            .collect();
-        let contact: Vec<f64> = with_series
-            .iter()
-            .filter_map(|(_, s)| s.contact.map(|(a, b)| b - a))
-            .collect();
-        let sample: Vec<f64> = with_series
-            .iter()
-            .filter_map(|(_, s)| s.sample_interval())
-            .collect();
-        let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-        let contact_why = if with_series.is_empty() {
-            none.clone()
-        } else {
-            format!(
-                "no sample of the {} stored series has a positive plate force",
-                with_series.len()
-            )
-        };
-        out.push(PlateTiming {
-            radius: r0.radius,
-            theta: r0.theta,
-            v0: r0.v0,
-            vn: r0.vn,
-            runs: runs.len(),
-            t_fmax: stat_all(&t_fmax_all),
-            t_ekmin: stat_of(&t_ek, &none),
-            dt: stat_of(&dt, &none),
-            f_max: stat_all(&f_max_all),
-            ek_min_over_e0: if ek.is_empty() {
-                Err(if with_series.is_empty() {
-                    none.clone()
-                } else {
-                    "E0 is not positive".to_string()
-                })
-            } else {
-                Ok(mean(&ek))
-            },
-            contact: stat_of(&contact, &contact_why),
-            sample: if sample.is_empty() {
-                Err(if with_series.is_empty() {
-                    none.clone()
-                } else {
-                    "fewer than two samples per series".to_string()
-                })
-            } else {
-                Ok(mean(&sample))
-            },
-        });
-    }
-    out
-}
-
-fn fit_group(
-    data: &CampaignData,
-    radius: f64,
-    theta: f64,
-    idx: Vec<usize>,
-    opts: &FitOptions,
-) -> GroupFits {
-    let runs: Vec<&RunRow> = idx.iter().map(|&i| &data.runs[i]).collect();
-    let unit_mass = runs.iter().map(|r| r.unit_mass()).sum::<f64>() / runs.len().max(1) as f64;
-    let crit_runs: Vec<CriticalRun> = runs
-        .iter()
-        .map(|r| CriticalRun {
-            v0: r.v0,
-            m_max: r.m_max / r.m_total,
-            m_2nd: r.m_2nd / r.m_total,
-            m2_over_m1: r.m_avg / r.m_total,
-        })
-        .collect();
-    let locate = LocateOptions {
-        bootstrap: opts.critical_bootstrap,
-        ..LocateOptions::default()
-    };
-    let critical: Vec<(CriticalMethod, Estimate<CriticalPoint>)> = CriticalMethod::ALL
-        .iter()
-        .map(|&m| {
-            let c = critical_point(&crit_runs, theta, m, &locate).map_err(|e| e.to_string());
-            (m, c)
-        })
-        .collect();
-    let primary = critical
-        .iter()
-        .find_map(|(_, c)| c.as_ref().ok().copied())
-        .ok_or_else(|| "no criterion located the critical point".to_string());
-    let obs = |f: fn(&RunRow) -> f64| -> Vec<Observation> {
-        runs.iter()
-            .map(|r| Observation {
-                vn: r.vn,
-                value: f(r),
-            })
-            .collect()
-    };
-    let (nf, damage) = match &primary {
-        Ok(c) => {
-            // Without an error on v_c (a single seed somewhere), the fits carry
-            // their own errors only.
-            let vc_err = if c.vn_c_err.is_nan() { 0.0 } else { c.vn_c_err };
-            (
-                Ok(fit_log_linear(
-                    &obs(|r| r.n_fragments as f64),
-                    c.vn_c,
-                    vc_err,
-                )),
-                Ok(fit_log_linear(&obs(|r| r.damage_ratio), c.vn_c, vc_err)),
-            )
-        }
-        Err(e) => (Err(e.clone()), Err(e.clone())),
-    };
-    let tau = match &primary {
-        Ok(c) => fit_taus(data, &idx, c.v0_c, unit_mass, opts),
-        Err(_) => Vec::new(),
-    };
-    GroupFits {
-        radius,
-        theta,
-        runs: idx,
-        unit_mass,
-        critical,
-        primary,
-        nf,
-        damage,
-        tau,
-    }
-}
-
-/// tau at the grid velocity nearest `v0_c` (in ln v0) and at every one above it.
-fn fit_taus(
-    data: &CampaignData,
-    idx: &[usize],
-    v0_c: f64,
-    unit_mass: f64,
-    opts: &FitOptions,
-) -> Vec<TauAt> {
-    let levels = by_velocity(&data.runs, idx);
-    let nearest = levels
-        .iter()
-        .map(|(v, _)| *v)
-        .min_by(|a, b| (a / v0_c).ln().abs().total_cmp(&(b / v0_c).ln().abs()));
-    levels
-        .iter()
-        .filter(|(v, _)| Some(*v) == nearest || *v > v0_c)
-        .map(|(v0, at)| {
-            let at_critical = Some(*v0) == nearest;
-            let per_run: Vec<Vec<f64>> =
-                at.iter().map(|&i| data.fragments[i].mass.clone()).collect();
-            let masses = pool_without_largest(&per_run);
-            let floor = 3.0 * unit_mass;
-            let context = format!(
-                " ({} fragments pooled from {} runs, {} of at least 3 polygon masses = {} g)",
-                masses.len(),
-                at.len(),
-                masses.iter().filter(|&&m| m >= floor).count(),
-                fmt_num(floor)
-            );
-            let ls = fit_binned(
-                &masses,
-                &BinnedOptions {
-                    unit_mass: Some(unit_mass),
-                    ..BinnedOptions::default()
-                },
-            )
-            .map_err(|e| format!("{e}{context}"));
-            let mle = fit_mle(
-                &masses,
-                &MleOptions {
-                    m_min_floor: Some(floor),
-                    gof_replicates: if at_critical { opts.gof_replicates } else { 0 },
-                    ..MleOptions::default()
-                },
-            )
-            .map_err(|e| format!("{e}{context}"));
-            TauAt {
-                v0: *v0,
-                at_critical,
-                runs: at.len(),
-                masses,
-                ls,
-                mle,
-            }
-        })
-        .collect()
-}
-
-/// Velocity components of every fragment, per run, of the runs `at`.
-fn components(data: &CampaignData, at: &[usize], y: bool) -> Vec<Vec<f64>> {
-    at.iter()
-        .map(|&i| {
-            let f = &data.fragments[i];
-            if y {
-                f.vy.clone()
-            } else {
-                f.vx.clone()
-            }
-        })
-        .collect()
-}
-
-fn fit_scaling(data: &CampaignData, groups: &[GroupFits], opts: &FitOptions) -> Scaling {
-    let copts = CollapseOptions {
-        bootstrap: opts.collapse_bootstrap,
-        ..CollapseOptions::default()
-    };
-    let theta = groups.iter().map(|g| g.theta).max_by(f64::total_cmp);
-    // The v0 collapse: the largest R at that theta with MIN_COLLAPSE_GROUPS
-    // velocities at or above v_c.
-    let mut chosen: Option<(&GroupFits, Levels)> = None;
-    let mut why = "no (R, theta) has a critical point".to_string();
-    for g in groups.iter().rev().filter(|g| Some(g.theta) == theta) {
-        let Ok(c) = &g.primary else { continue };
-        let above: Levels = by_velocity(&data.runs, &g.runs)
-            .into_iter()
-            .filter(|(v, _)| *v >= c.v0_c)
-            .collect();
-        if above.len() >= MIN_COLLAPSE_GROUPS {
-            chosen = Some((g, above));
-            break;
-        }
-        why = format!(
-            "fewer than {MIN_COLLAPSE_GROUPS} velocities at or above v_c at theta = {} deg \
-             (largest R: {} cm, {} velocities)",
-            g.theta,
-            g.radius,
-            above.len()
-        );
-    }
-    let fit_over_v0 = |y: bool, form: ScalingForm| -> Estimate<CollapseFit> {
-        let (_, levels) = chosen.as_ref().ok_or_else(|| why.clone())?;
-        let gs: Vec<CollapseGroup> = levels
-            .iter()
-            .map(|(v, at)| CollapseGroup {
-                control: *v,
-                runs: components(data, at, y),
-            })
-            .collect();
-        Ok(CollapseFit {
-            controls: levels.iter().map(|(v, _)| *v).collect(),
-            members: levels.iter().map(|(_, at)| at.clone()).collect(),
-            fit: checked_collapse(&gs, form, &copts),
-        })
-    };
-    let vx = fit_over_v0(false, ScalingForm::Scale);
-    let vy = fit_over_v0(true, ScalingForm::ShiftScale);
-
-    // The R collapse: at theta, the velocity at or above v_c of every radius that
-    // the most radii share (at least MIN_COLLAPSE_GROUPS), nearest
-    // radius_scaling_v0.
-    let mut v0_radii: Vec<(f64, Levels)> = Vec::new();
-    for g in groups.iter().filter(|g| Some(g.theta) == theta) {
-        let Ok(c) = &g.primary else { continue };
-        for (v, at) in by_velocity(&data.runs, &g.runs) {
-            if v < c.v0_c {
-                continue;
-            }
-            match v0_radii.iter_mut().find(|(x, _)| *x == v) {
-                Some((_, list)) => list.push((g.radius, at)),
-                None => v0_radii.push((v, vec![(g.radius, at)])),
-            }
-        }
-    }
-    let most = v0_radii.iter().map(|(_, l)| l.len()).max().unwrap_or(0);
-    let target = opts.radius_scaling_v0;
-    let common = v0_radii
-        .iter()
-        .filter(|(_, l)| l.len() == most && most >= MIN_COLLAPSE_GROUPS)
-        .min_by(|a, b| {
-            (a.0 / target)
-                .ln()
-                .abs()
-                .total_cmp(&(b.0 / target).ln().abs())
-        });
-    let vy_radius = match common {
-        None => Err(format!(
-            "needs {MIN_COLLAPSE_GROUPS} radii with a critical point and a common velocity \
-             at or above all their v_c (at most {most} here)"
-        )),
-        Some((_, list)) => {
-            let gs: Vec<CollapseGroup> = list
-                .iter()
-                .map(|(r, at)| CollapseGroup {
-                    control: *r,
-                    runs: components(data, at, true),
-                })
-                .collect();
-            Ok(CollapseFit {
-                controls: list.iter().map(|(r, _)| *r).collect(),
-                members: list.iter().map(|(_, at)| at.clone()).collect(),
-                fit: checked_collapse(&gs, ScalingForm::ShiftScale, &copts),
-            })
-        }
-    };
-    Scaling {
-        radius: chosen.as_ref().map(|(g, _)| g.radius),
-        theta,
-        vx,
-        vy,
-        v0: common.map(|(v, _)| *v),
-        vy_radius,
-    }
-}
-
-/// Fewest groups (velocities or radii) a collapse is fitted on: with two, a shift
-/// and a scale can always line two distributions up.
-pub const MIN_COLLAPSE_GROUPS: usize = 3;
-
-/// [`collapse`], refusing an optimum on the edge of the scanned exponent range (no
-/// collapse inside it).
-fn checked_collapse(
-    groups: &[CollapseGroup],
-    form: ScalingForm,
-    opts: &CollapseOptions,
-) -> Estimate<Collapse> {
-    let c = collapse(groups, form, opts).map_err(|e| e.to_string())?;
-    let (lo, hi) = opts.exponent_range;
-    let tol = 1e-3 * (hi - lo);
-    if c.exponent <= lo + tol || c.exponent >= hi - tol {
-        return Err(format!(
-            "the best exponent ({}) is on the edge of the scanned range [{lo}, {hi}]: the \
-             distributions do not collapse",
-            fmt_num(c.exponent)
-        ));
-    }
-    Ok(c)
-}
-
-/// The collapse of an optional fit, or the reason there is none.
-pub fn collapse_of(f: &Estimate<CollapseFit>) -> Estimate<&Collapse> {
-    match f {
-        Ok(c) => c.fit.as_ref().map_err(|e| e.clone()),
-        Err(e) => Err(e.clone()),
-    }
-}
-
-/// A JSON number, or `null` for a non-finite value.
-fn num(x: f64) -> Value {
-    serde_json::Number::from_f64(x).map_or(Value::Null, Value::Number)
-}
-
-fn opt(x: Option<f64>) -> Value {
-    x.map_or(Value::Null, num)
-}
-
-/// Collects `notes` entries.
-struct Notes(Vec<Value>);
-
-impl Notes {
-    fn add(&mut self, what: &str, at: &[(&str, f64)], reason: &str) {
-        let mut m = Map::new();
-        m.insert("what".into(), what.into());
-        for (k, v) in at {
-            m.insert((*k).into(), num(*v));
-        }
-        m.insert("reason".into(), reason.into());
-        self.0.push(Value::Object(m));
-    }
-}
-
-fn side_json(radius: f64, theta: f64, side: &str, f: Option<&SideFit>) -> Value {
-    json!({
-        "radius": num(radius),
-        "theta": num(theta),
-        "side": side,
-        "slope": opt(f.map(|f| f.slope)),
-        "slope_err": opt(f.map(|f| f.slope_err)),
-        "intercept": opt(f.map(|f| f.intercept)),
-        "intercept_err": opt(f.map(|f| f.intercept_err)),
-        "r2": opt(f.map(|f| f.r2)),
-        "n": f.map(|f| f.n),
-    })
-}
-
-fn log_fit_json(
-    what: &str,
-    g: &GroupFits,
-    fit: &Estimate<LogLinearFit>,
-    notes: &mut Notes,
-) -> Vec<Value> {
-    let at = [("radius", g.radius), ("theta", g.theta)];
-    let sides: [(&str, Estimate<&SideFit>); 2] = match fit {
-        Ok(f) => [
-            ("above", f.above.as_ref().map_err(|e| e.to_string())),
-            ("below", f.below.as_ref().map_err(|e| e.to_string())),
-        ],
-        Err(e) => [("above", Err(e.clone())), ("below", Err(e.clone()))],
-    };
-    sides
-        .into_iter()
-        .map(|(side, f)| {
-            if let Err(e) = &f {
-                notes.add(&format!("{what} ({side} v_c)"), &at, e);
-            }
-            side_json(g.radius, g.theta, side, f.ok())
-        })
-        .collect()
-}
-
-/// `vn_collapse` entries, with a note for each spread or noise that is missing (and
-/// for a missing ratio whose spreads are both there).
-fn vn_collapse_json(list: &[VnCollapse], notes: &mut Notes) -> Vec<Value> {
-    list.iter()
-        .map(|c| {
-            let at = [("radius", c.radius)];
-            let what = |field: &str| format!("collapse onto v_n ({}): {field}", c.observable);
-            for (field, e) in [
-                ("spread_vn", &c.vn.spread),
-                ("spread_v0", &c.v0.spread),
-                ("noise", c.noise()),
-            ] {
-                if let Err(e) = e {
-                    notes.add(&what(field), &at, e);
-                }
-            }
-            if let (Err(e), Ok(_), Ok(_)) = (&c.ratio, &c.vn.spread, &c.v0.spread) {
-                notes.add(&what("ratio"), &at, e);
-            }
-            collapse_entry(c)
-        })
-        .collect()
-}
-
-/// One collapse as JSON (missing values null).
-fn collapse_entry(c: &VnCollapse) -> Value {
-    json!({
-        "radius": num(c.radius),
-        "observable": c.observable,
-        "angles": c.angles.iter().map(|&a| num(a)).collect::<Vec<_>>(),
-        "points_vn": c.vn.points,
-        "points_v0": c.v0.points,
-        "spread_vn": opt(c.vn.spread.as_ref().ok().copied()),
-        "spread_v0": opt(c.v0.spread.as_ref().ok().copied()),
-        "ratio": opt(c.ratio.as_ref().ok().copied()),
-        "noise": opt(c.noise().as_ref().ok().copied()),
-    })
-}
-
-/// `vn_collapse_matched` entries: [`collapse_entry`] with the seeds (the reasons for
-/// missing values are those of `vn_collapse`, noted there).
-fn vn_collapse_matched_json(list: &[MatchedCollapse]) -> Vec<Value> {
-    list.iter()
-        .map(|m| {
-            let mut v = collapse_entry(&m.collapse);
-            v["seeds"] = json!(m.seeds);
-            v
-        })
-        .collect()
-}
 
 /// Seconds to milliseconds.
 pub const MS: f64 = 1e3;
 
-/// `plate_timing` entries (times in ms), with a note per grid point whose kinetic-energy
-/// minimum or contact duration is missing; one note for the campaign instead when no
-/// run has a stored time series.
-fn plate_timing_json(data: &CampaignData, list: &[PlateTiming], notes: &mut Notes) -> Vec<Value> {
-    let any_series = data.series.iter().any(Option::is_some);
-    if !any_series && !list.is_empty() {
-        notes.add(
-            "plate timing (t_Ekmin, contact)",
-            &[],
-            "no run of the campaign has a stored time series",
-        );
+/// `fits.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct FitsJson {
+    /// The campaign.
+    pub campaign: String,
+    /// Finished runs used.
+    pub runs: usize,
+    /// Code and model versions of the runs.
+    pub versions: Vec<VersionRow>,
+    /// Critical points, per (R, theta) and criterion.
+    pub critical_points: Vec<CriticalRow>,
+    /// tau, per (R, theta), velocity and estimator.
+    pub tau: Vec<TauRow>,
+    /// The N_f fits, per (R, theta) and side of v_c.
+    pub nf_fit: Vec<SideRow>,
+    /// The damage fits, per (R, theta) and side of v_c.
+    pub damage_fit: Vec<SideRow>,
+    /// The velocity-distribution scaling exponents.
+    pub velocity_scaling: ScalingRow,
+    /// The collapse onto v_n, per radius and observable.
+    pub vn_collapse: Vec<CollapseRow>,
+    /// The same over the seeds that every grid point of the radius has.
+    pub vn_collapse_matched: Vec<MatchedRow>,
+    /// Plate timing per grid point (times in ms).
+    pub plate_timing: Vec<PlateRow>,
+    /// Why each missing number is missing.
+    pub notes: Vec<Note>,
+}
+
+/// How many runs one code and model version made.
+#[derive(Debug, Clone, Serialize)]
+pub struct VersionRow {
+    /// `jobs.code_version` (`null` if not recorded).
+    pub code_version: Option<String>,
+    /// `jobs.model_version`.
+    pub model_version: i64,
+    /// Finished runs.
+    pub runs: usize,
+}
+
+/// One critical point (speeds in cm/s, the specific energy in erg/g).
+#[derive(Debug, Clone, Serialize)]
+pub struct CriticalRow {
+    /// Disc radius R (cm).
+    pub radius: f64,
+    /// Impact angle (degrees).
+    pub theta: f64,
+    /// The criterion.
+    pub method: &'static str,
+    /// v0_c (cm/s).
+    pub v0_c: Option<f64>,
+    /// Its bootstrap error (cm/s).
+    pub v0_c_err: Option<f64>,
+    /// vn_c (cm/s).
+    pub vn_c: Option<f64>,
+    /// Its bootstrap error (cm/s).
+    pub vn_c_err: Option<f64>,
+    /// E0/m_tot at v0_c (erg/g).
+    pub specific_energy_c: Option<f64>,
+    /// Its bootstrap error (erg/g).
+    pub specific_energy_c_err: Option<f64>,
+    /// Runs of the (R, theta).
+    pub runs: usize,
+}
+
+/// One side of a log/linear fit.
+#[derive(Debug, Clone, Serialize)]
+pub struct SideRow {
+    /// Disc radius R (cm).
+    pub radius: f64,
+    /// Impact angle (degrees).
+    pub theta: f64,
+    /// `above` or `below` v_c.
+    pub side: &'static str,
+    /// Slope (per e-fold above, s/cm below).
+    pub slope: Option<f64>,
+    /// Its error.
+    pub slope_err: Option<f64>,
+    /// Intercept.
+    pub intercept: Option<f64>,
+    /// Its error.
+    pub intercept_err: Option<f64>,
+    /// R^2.
+    pub r2: Option<f64>,
+    /// Runs in the fit.
+    pub n: Option<usize>,
+}
+
+/// tau at one velocity by one estimator.
+#[derive(Debug, Clone, Serialize)]
+#[serde(untagged)]
+pub enum TauRow {
+    /// Least squares on the log-binned histogram.
+    Ls {
+        /// Disc radius R (cm).
+        radius: f64,
+        /// Impact angle (degrees).
+        theta: f64,
+        /// Impact speed (cm/s).
+        v0: f64,
+        /// `ls`.
+        method: &'static str,
+        /// tau.
+        tau: Option<f64>,
+        /// Its error.
+        tau_err: Option<f64>,
+        /// Lower end of the fitted mass range (g).
+        m_min: Option<f64>,
+        /// Upper end of the fitted mass range (g).
+        m_hi: Option<f64>,
+        /// Fragments in the range.
+        n: Option<usize>,
+        /// R^2 of the line.
+        r2: Option<f64>,
+        /// Whether v0 is the grid velocity nearest v0_c.
+        at_critical: bool,
+        /// Runs pooled.
+        runs: usize,
+    },
+    /// Maximum likelihood.
+    Mle {
+        /// Disc radius R (cm).
+        radius: f64,
+        /// Impact angle (degrees).
+        theta: f64,
+        /// Impact speed (cm/s).
+        v0: f64,
+        /// `mle`.
+        method: &'static str,
+        /// tau.
+        tau: Option<f64>,
+        /// Its error.
+        tau_err: Option<f64>,
+        /// m_min of the tail (g).
+        m_min: Option<f64>,
+        /// Fragments in the tail.
+        n: Option<usize>,
+        /// Goodness-of-fit p-value.
+        p_value: Option<f64>,
+        /// Whether v0 is the grid velocity nearest v0_c.
+        at_critical: bool,
+        /// Runs pooled.
+        runs: usize,
+    },
+}
+
+/// The velocity-distribution scaling exponents (dimensionless) and where they were
+/// fitted.
+#[derive(Debug, Clone, Serialize)]
+pub struct ScalingRow {
+    /// alpha (n(v_x) over v0).
+    pub alpha: Option<f64>,
+    /// Its error.
+    pub alpha_err: Option<f64>,
+    /// beta (n(v_y) over v0).
+    pub beta: Option<f64>,
+    /// Its error.
+    pub beta_err: Option<f64>,
+    /// lambda1 (the shift of n(v_y) over v0).
+    pub lambda1: Option<f64>,
+    /// Its error.
+    pub lambda1_err: Option<f64>,
+    /// gamma (n(v_y) over R).
+    pub gamma: Option<f64>,
+    /// Its error.
+    pub gamma_err: Option<f64>,
+    /// lambda2 (the shift of n(v_y) over R).
+    pub lambda2: Option<f64>,
+    /// Its error.
+    pub lambda2_err: Option<f64>,
+    /// The radius of the v0 collapse (cm).
+    pub radius: Option<f64>,
+    /// The angle of both collapses (degrees).
+    pub theta: Option<f64>,
+    /// The velocity of the R collapse (cm/s).
+    pub v0: Option<f64>,
+}
+
+/// The collapse onto v_n of one observable at one radius (dimensionless spreads).
+#[derive(Debug, Clone, Serialize)]
+pub struct CollapseRow {
+    /// Disc radius R (cm).
+    pub radius: f64,
+    /// The observable.
+    pub observable: &'static str,
+    /// The angles (degrees, descending).
+    pub angles: Vec<f64>,
+    /// Evaluation points against v_n.
+    pub points_vn: usize,
+    /// Evaluation points against v0.
+    pub points_v0: usize,
+    /// The spread against v_n.
+    pub spread_vn: Option<f64>,
+    /// The spread against v0.
+    pub spread_v0: Option<f64>,
+    /// spread_vn / spread_v0.
+    pub ratio: Option<f64>,
+    /// The seed noise on the same scale.
+    pub noise: Option<f64>,
+}
+
+/// [`CollapseRow`] over the seeds that every grid point of the radius has.
+#[derive(Debug, Clone, Serialize)]
+pub struct MatchedRow {
+    /// The collapse.
+    #[serde(flatten)]
+    pub collapse: CollapseRow,
+    /// The seeds.
+    pub seeds: Vec<i64>,
+}
+
+/// Plate timing at one grid point (times in ms, means and standard errors over the
+/// seeds).
+#[derive(Debug, Clone, Serialize)]
+pub struct PlateRow {
+    /// Disc radius R (cm).
+    pub radius: f64,
+    /// Impact angle (degrees).
+    pub theta: f64,
+    /// Impact speed (cm/s).
+    pub v0: f64,
+    /// Normal speed (cm/s).
+    pub vn: f64,
+    /// Finished runs.
+    pub runs: usize,
+    /// Time of the plate-force peak (ms).
+    pub t_fmax_ms: f64,
+    /// Its standard error (ms).
+    pub t_fmax_ms_err: Option<f64>,
+    /// Time of the kinetic-energy minimum (ms).
+    pub t_ekmin_ms: Option<f64>,
+    /// Its standard error (ms).
+    pub t_ekmin_ms_err: Option<f64>,
+    /// t_ekmin - t_fmax (ms).
+    pub dt_ms: Option<f64>,
+    /// Its standard error (ms).
+    pub dt_ms_err: Option<f64>,
+    /// Plate-force peak (dyn per cm of thickness).
+    pub f_max: f64,
+    /// Its standard error.
+    pub f_max_err: Option<f64>,
+    /// Kinetic-energy minimum over E0.
+    pub ek_min_over_e0: Option<f64>,
+    /// Contact duration (ms).
+    pub contact_ms: Option<f64>,
+    /// Its standard error (ms).
+    pub contact_ms_err: Option<f64>,
+    /// Sample interval of the series (ms).
+    pub sample_ms: Option<f64>,
+}
+
+/// Why one estimate is missing, and where.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Note {
+    /// The estimate.
+    pub what: String,
+    /// Disc radius R (cm), where the estimate belongs to one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub radius: Option<f64>,
+    /// Impact angle (degrees), where the estimate belongs to one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub theta: Option<f64>,
+    /// Impact speed (cm/s), where the estimate belongs to one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub v0: Option<f64>,
+    /// Why it is missing.
+    pub reason: String,
+}
+
+/// Where a note belongs: (R, theta, v0), as far as known.
+type At = (Option<f64>, Option<f64>, Option<f64>);
+
+/// Collects the notes, in the order of `fits.json`.
+struct Notes(Vec<Note>);
+
+impl Notes {
+    fn add(&mut self, what: &str, at: At, reason: &dyn std::fmt::Display) {
+        self.0.push(Note {
+            what: what.to_string(),
+            radius: at.0,
+            theta: at.1,
+            v0: at.2,
+            reason: reason.to_string(),
+        });
     }
-    let ms = |s: &Estimate<Stat>| {
-        let s = s.as_ref().ok();
-        (
-            opt(s.map(|s| s.mean * MS)),
-            opt(s.and_then(|s| s.se).map(|e| e * MS)),
-        )
-    };
-    list.iter()
-        .map(|p| {
-            let at = [("radius", p.radius), ("theta", p.theta), ("v0", p.v0)];
-            if any_series {
-                if let Err(e) = &p.t_ekmin {
-                    notes.add("plate timing (t_Ekmin)", &at, e);
-                }
-                if let (Err(e), Ok(_)) = (&p.contact, &p.t_ekmin) {
-                    notes.add("plate timing (contact)", &at, e);
-                }
+}
+
+/// The sides of a log/linear fit: (`above`/`below`, the fit or why there is none).
+fn sides(fit: &Estimate<LogLinearFit>) -> [(&'static str, Estimate<&SideFit>); 2] {
+    match fit {
+        Ok(f) => [
+            (
+                "above",
+                f.above.as_ref().map_err(|e| Missing::from(e.clone())),
+            ),
+            (
+                "below",
+                f.below.as_ref().map_err(|e| Missing::from(e.clone())),
+            ),
+        ],
+        Err(e) => [("above", Err(e.clone())), ("below", Err(e.clone()))],
+    }
+}
+
+fn side_rows(g: &GroupFits, fit: &Estimate<LogLinearFit>) -> Vec<SideRow> {
+    sides(fit)
+        .into_iter()
+        .map(|(side, f)| {
+            let f = f.ok();
+            SideRow {
+                radius: g.radius,
+                theta: g.theta,
+                side,
+                slope: f.map(|f| f.slope),
+                slope_err: f.map(|f| f.slope_err),
+                intercept: f.map(|f| f.intercept),
+                intercept_err: f.map(|f| f.intercept_err),
+                r2: f.map(|f| f.r2),
+                n: f.map(|f| f.n),
             }
-            let (t_ek, t_ek_err) = ms(&p.t_ekmin);
-            let (dt, dt_err) = ms(&p.dt);
-            let (contact, contact_err) = ms(&p.contact);
-            json!({
-                "radius": num(p.radius),
-                "theta": num(p.theta),
-                "v0": num(p.v0),
-                "vn": num(p.vn),
-                "runs": p.runs,
-                "t_fmax_ms": num(p.t_fmax.mean * MS),
-                "t_fmax_ms_err": opt(p.t_fmax.se.map(|e| e * MS)),
-                "t_ekmin_ms": t_ek,
-                "t_ekmin_ms_err": t_ek_err,
-                "dt_ms": dt,
-                "dt_ms_err": dt_err,
-                "f_max": num(p.f_max.mean),
-                "f_max_err": opt(p.f_max.se),
-                "ek_min_over_e0": opt(p.ek_min_over_e0.as_ref().ok().copied()),
-                "contact_ms": contact,
-                "contact_ms_err": contact_err,
-                "sample_ms": opt(p.sample.as_ref().ok().map(|s| s * MS)),
-            })
         })
         .collect()
 }
 
-/// Assembles `fits.json` for campaign `name`.
-pub fn to_json(name: &str, data: &CampaignData, fits: &Fits) -> Value {
+fn critical_row(g: &GroupFits, method: &'static str, c: Option<&CriticalPoint>) -> CriticalRow {
+    CriticalRow {
+        radius: g.radius,
+        theta: g.theta,
+        method,
+        v0_c: c.map(|c| c.v0_c),
+        v0_c_err: c.map(|c| c.v0_c_err),
+        vn_c: c.map(|c| c.vn_c),
+        vn_c_err: c.map(|c| c.vn_c_err),
+        specific_energy_c: c.map(|c| c.specific_energy_c),
+        specific_energy_c_err: c.map(|c| c.specific_energy_c_err),
+        runs: g.runs.len(),
+    }
+}
+
+fn tau_rows(g: &GroupFits, t: &TauAt) -> [TauRow; 2] {
+    let ls = t.ls.as_ref().ok();
+    let mle = t.mle.as_ref().ok();
+    [
+        TauRow::Ls {
+            radius: g.radius,
+            theta: g.theta,
+            v0: t.v0,
+            method: "ls",
+            tau: ls.map(|f| f.tau),
+            tau_err: ls.map(|f| f.tau_err),
+            m_min: ls.map(|f| f.m_lo),
+            m_hi: ls.map(|f| f.m_hi),
+            n: ls.map(|f| f.n_in_range),
+            r2: ls.map(|f| f.r2),
+            at_critical: t.at_critical,
+            runs: t.runs,
+        },
+        TauRow::Mle {
+            radius: g.radius,
+            theta: g.theta,
+            v0: t.v0,
+            method: "mle",
+            tau: mle.map(|f| f.tau),
+            tau_err: mle.map(|f| f.tau_err),
+            m_min: mle.map(|f| f.m_min),
+            n: mle.map(|f| f.n_tail),
+            p_value: mle.and_then(|f| f.p_value),
+            at_critical: t.at_critical,
+            runs: t.runs,
+        },
+    ]
+}
+
+fn scaling_row(fits: &Fits) -> ScalingRow {
+    let s = &fits.scaling;
+    let vx = collapse_of(&s.vx).ok();
+    let vy = collapse_of(&s.vy).ok();
+    let vr = collapse_of(&s.vy_radius).ok();
+    ScalingRow {
+        alpha: vx.map(|c| c.exponent),
+        alpha_err: vx.map(|c| c.exponent_err),
+        beta: vy.map(|c| c.exponent),
+        beta_err: vy.map(|c| c.exponent_err),
+        lambda1: vy.and_then(|c| c.shift),
+        lambda1_err: vy.and_then(|c| c.shift_err),
+        gamma: vr.map(|c| c.exponent),
+        gamma_err: vr.map(|c| c.exponent_err),
+        lambda2: vr.and_then(|c| c.shift),
+        lambda2_err: vr.and_then(|c| c.shift_err),
+        radius: s.radius,
+        theta: s.theta,
+        v0: s.v0,
+    }
+}
+
+/// One collapse as a row (missing values `None`).
+fn collapse_row(c: &VnCollapse) -> CollapseRow {
+    CollapseRow {
+        radius: c.radius,
+        observable: c.observable,
+        angles: c.angles.clone(),
+        points_vn: c.vn.points,
+        points_v0: c.v0.points,
+        spread_vn: c.vn.spread.as_ref().ok().copied(),
+        spread_v0: c.v0.spread.as_ref().ok().copied(),
+        ratio: c.ratio.as_ref().ok().copied(),
+        noise: c.noise().as_ref().ok().copied(),
+    }
+}
+
+/// A mean and its standard error in ms.
+fn ms(s: &Estimate<Stat>) -> (Option<f64>, Option<f64>) {
+    let s = s.as_ref().ok();
+    (s.map(|s| s.mean * MS), s.and_then(|s| s.se).map(|e| e * MS))
+}
+
+fn plate_row(p: &crate::analysis::PlateTiming) -> PlateRow {
+    let (t_ekmin_ms, t_ekmin_ms_err) = ms(&p.t_ekmin);
+    let (dt_ms, dt_ms_err) = ms(&p.dt);
+    let (contact_ms, contact_ms_err) = ms(&p.contact);
+    PlateRow {
+        radius: p.radius,
+        theta: p.theta,
+        v0: p.v0,
+        vn: p.vn,
+        runs: p.runs,
+        t_fmax_ms: p.t_fmax.mean * MS,
+        t_fmax_ms_err: p.t_fmax.se.map(|e| e * MS),
+        t_ekmin_ms,
+        t_ekmin_ms_err,
+        dt_ms,
+        dt_ms_err,
+        f_max: p.f_max.mean,
+        f_max_err: p.f_max.se,
+        ek_min_over_e0: p.ek_min_over_e0.as_ref().ok().copied(),
+        contact_ms,
+        contact_ms_err,
+        sample_ms: p.sample.as_ref().ok().map(|s| s * MS),
+    }
+}
+
+/// Why each estimate of `fits` is missing, in the order of `fits.json`: per (R, theta)
+/// the critical points, tau without a critical point, the N_f and damage fits, tau
+/// per velocity; then the velocity scaling, the collapse onto v_n (each spread or noise
+/// that is missing, and a missing ratio whose spreads are both there) and the plate
+/// timing (per grid point whose kinetic-energy minimum or contact is missing; one note
+/// for the campaign instead when no run has a stored time series).
+pub fn notes(data: &CampaignData, fits: &Fits) -> Vec<Note> {
     let mut notes = Notes(Vec::new());
-    let mut critical = Vec::new();
-    let mut tau = Vec::new();
-    let mut nf = Vec::new();
-    let mut damage = Vec::new();
     for g in &fits.groups {
-        let at = [("radius", g.radius), ("theta", g.theta)];
+        let at = (Some(g.radius), Some(g.theta), None);
         for (m, c) in &g.critical {
-            let ok = c.as_ref().ok();
             if let Err(e) = c {
-                notes.add(&format!("critical point ({})", m.name()), &at, e);
+                notes.add(&format!("critical point ({})", m.name()), at, e);
             }
-            critical.push(json!({
-                "radius": num(g.radius),
-                "theta": num(g.theta),
-                "method": m.name(),
-                "v0_c": opt(ok.map(|c| c.v0_c)),
-                "v0_c_err": opt(ok.map(|c| c.v0_c_err)),
-                "vn_c": opt(ok.map(|c| c.vn_c)),
-                "vn_c_err": opt(ok.map(|c| c.vn_c_err)),
-                "specific_energy_c": opt(ok.map(|c| c.specific_energy_c)),
-                "specific_energy_c_err": opt(ok.map(|c| c.specific_energy_c_err)),
-                "runs": g.runs.len(),
-            }));
         }
         if let Err(e) = &g.primary {
-            notes.add("tau", &at, &format!("no critical point: {e}"));
+            notes.add("tau", at, &format!("no critical point: {e}"));
         }
-        nf.extend(log_fit_json("N_f fit", g, &g.nf, &mut notes));
-        damage.extend(log_fit_json("damage fit", g, &g.damage, &mut notes));
+        for (what, fit) in [("N_f fit", &g.nf), ("damage fit", &g.damage)] {
+            for (side, f) in sides(fit) {
+                if let Err(e) = &f {
+                    notes.add(&format!("{what} ({side} v_c)"), at, e);
+                }
+            }
+        }
         for t in &g.tau {
-            let at = [("radius", g.radius), ("theta", g.theta), ("v0", t.v0)];
+            let at = (Some(g.radius), Some(g.theta), Some(t.v0));
             if let Err(e) = &t.ls {
-                notes.add("tau (ls)", &at, e);
+                notes.add("tau (ls)", at, e);
             }
             if let Err(e) = &t.mle {
-                notes.add("tau (mle)", &at, e);
+                notes.add("tau (mle)", at, e);
             }
-            let ls = t.ls.as_ref().ok();
-            let mle = t.mle.as_ref().ok();
-            tau.push(json!({
-                "radius": num(g.radius),
-                "theta": num(g.theta),
-                "v0": num(t.v0),
-                "method": "ls",
-                "tau": opt(ls.map(|f| f.tau)),
-                "tau_err": opt(ls.map(|f| f.tau_err)),
-                "m_min": opt(ls.map(|f| f.m_lo)),
-                "m_hi": opt(ls.map(|f| f.m_hi)),
-                "n": ls.map(|f| f.n_in_range),
-                "r2": opt(ls.map(|f| f.r2)),
-                "at_critical": t.at_critical,
-                "runs": t.runs,
-            }));
-            tau.push(json!({
-                "radius": num(g.radius),
-                "theta": num(g.theta),
-                "v0": num(t.v0),
-                "method": "mle",
-                "tau": opt(mle.map(|f| f.tau)),
-                "tau_err": opt(mle.map(|f| f.tau_err)),
-                "m_min": opt(mle.map(|f| f.m_min)),
-                "n": mle.map(|f| f.n_tail),
-                "p_value": opt(mle.and_then(|f| f.p_value)),
-                "at_critical": t.at_critical,
-                "runs": t.runs,
-            }));
         }
     }
     let s = &fits.scaling;
-    let vx = collapse_of(&s.vx);
-    let vy = collapse_of(&s.vy);
-    let vr = collapse_of(&s.vy_radius);
     for (what, e) in [
-        ("velocity scaling alpha (n(v_x) over v0)", &vx),
-        ("velocity scaling beta, lambda1 (n(v_y) over v0)", &vy),
-        ("velocity scaling gamma, lambda2 (n(v_y) over R)", &vr),
+        (
+            "velocity scaling alpha (n(v_x) over v0)",
+            collapse_of(&s.vx),
+        ),
+        (
+            "velocity scaling beta, lambda1 (n(v_y) over v0)",
+            collapse_of(&s.vy),
+        ),
+        (
+            "velocity scaling gamma, lambda2 (n(v_y) over R)",
+            collapse_of(&s.vy_radius),
+        ),
     ] {
         if let Err(e) = e {
-            notes.add(what, &[], e);
+            notes.add(what, (None, None, None), &e);
         }
     }
-    let (vx, vy, vr) = (vx.ok(), vy.ok(), vr.ok());
-    let scaling = json!({
-        "alpha": opt(vx.map(|c| c.exponent)),
-        "alpha_err": opt(vx.map(|c| c.exponent_err)),
-        "beta": opt(vy.map(|c| c.exponent)),
-        "beta_err": opt(vy.map(|c| c.exponent_err)),
-        "lambda1": opt(vy.and_then(|c| c.shift)),
-        "lambda1_err": opt(vy.and_then(|c| c.shift_err)),
-        "gamma": opt(vr.map(|c| c.exponent)),
-        "gamma_err": opt(vr.map(|c| c.exponent_err)),
-        "lambda2": opt(vr.and_then(|c| c.shift)),
-        "lambda2_err": opt(vr.and_then(|c| c.shift_err)),
-        "radius": opt(s.radius),
-        "theta": opt(s.theta),
-        "v0": opt(s.v0),
-    });
-    let vn_collapse = vn_collapse_json(&fits.vn_collapse, &mut notes);
-    let vn_collapse_matched = vn_collapse_matched_json(&fits.vn_collapse_matched);
-    let plate_timing = plate_timing_json(data, &fits.plate_timing, &mut notes);
-    let versions: Vec<Value> = data
-        .versions
-        .iter()
-        .map(|v| json!({"code_version": v.code_version, "model_version": v.model_version, "runs": v.runs}))
-        .collect();
-    json!({
-        "campaign": name,
-        "runs": data.runs.len(),
-        "versions": versions,
-        "critical_points": critical,
-        "tau": tau,
-        "nf_fit": nf,
-        "damage_fit": damage,
-        "velocity_scaling": scaling,
-        "vn_collapse": vn_collapse,
-        "vn_collapse_matched": vn_collapse_matched,
-        "plate_timing": plate_timing,
-        "notes": notes.0,
-    })
+    for c in &fits.vn_collapse {
+        let at = (Some(c.radius), None, None);
+        let what = |field: &str| format!("collapse onto v_n ({}): {field}", c.observable);
+        for (field, e) in [
+            ("spread_vn", &c.vn.spread),
+            ("spread_v0", &c.v0.spread),
+            ("noise", c.noise()),
+        ] {
+            if let Err(e) = e {
+                notes.add(&what(field), at, e);
+            }
+        }
+        if let (Err(e), Ok(_), Ok(_)) = (&c.ratio, &c.vn.spread, &c.v0.spread) {
+            notes.add(&what("ratio"), at, e);
+        }
+    }
+    let any_series = data.series.iter().any(Option::is_some);
+    if !any_series && !fits.plate_timing.is_empty() {
+        notes.add(
+            "plate timing (t_Ekmin, contact)",
+            (None, None, None),
+            &"no run of the campaign has a stored time series",
+        );
+    }
+    if any_series {
+        for p in &fits.plate_timing {
+            let at = (Some(p.radius), Some(p.theta), Some(p.v0));
+            if let Err(e) = &p.t_ekmin {
+                notes.add("plate timing (t_Ekmin)", at, e);
+            }
+            if let (Err(e), Ok(_)) = (&p.contact, &p.t_ekmin) {
+                notes.add("plate timing (contact)", at, e);
+            }
+        }
+    }
+    notes.0
+}
+
+impl FitsJson {
+    /// The model of `fits.json` for campaign `name`.
+    pub fn new(name: &str, data: &CampaignData, fits: &Fits) -> FitsJson {
+        let g = &fits.groups;
+        FitsJson {
+            campaign: name.to_string(),
+            runs: data.runs.len(),
+            versions: data
+                .versions
+                .iter()
+                .map(|v| VersionRow {
+                    code_version: v.code_version.clone(),
+                    model_version: v.model_version,
+                    runs: v.runs,
+                })
+                .collect(),
+            critical_points: g
+                .iter()
+                .flat_map(|g| {
+                    g.critical
+                        .iter()
+                        .map(move |(m, c)| critical_row(g, m.name(), c.as_ref().ok()))
+                })
+                .collect(),
+            tau: g
+                .iter()
+                .flat_map(|g| g.tau.iter().flat_map(move |t| tau_rows(g, t)))
+                .collect(),
+            nf_fit: g.iter().flat_map(|g| side_rows(g, &g.nf)).collect(),
+            damage_fit: g.iter().flat_map(|g| side_rows(g, &g.damage)).collect(),
+            velocity_scaling: scaling_row(fits),
+            vn_collapse: fits.vn_collapse.iter().map(collapse_row).collect(),
+            vn_collapse_matched: fits
+                .vn_collapse_matched
+                .iter()
+                .map(|m| MatchedRow {
+                    collapse: collapse_row(&m.collapse),
+                    seeds: m.seeds.clone(),
+                })
+                .collect(),
+            plate_timing: fits.plate_timing.iter().map(plate_row).collect(),
+            notes: notes(data, fits),
+        }
+    }
+
+    /// As a JSON value (objects with sorted keys, non-finite numbers `null`).
+    pub fn to_value(&self) -> Value {
+        serde_json::to_value(self).expect("the rows serialise: plain numbers and strings")
+    }
+
+    /// The text of `fits.json`: pretty-printed, with a final newline.
+    pub fn to_text(&self) -> String {
+        let v = self.to_value();
+        serde_json::to_string_pretty(&v).unwrap_or_else(|_| v.to_string()) + "\n"
+    }
+}
+
+/// `fits.json` of campaign `name` as a JSON value.
+pub fn to_json(name: &str, data: &CampaignData, fits: &Fits) -> Value {
+    FitsJson::new(name, data, fits).to_value()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::analysis::dataset::common_seeds;
+    use crate::analysis::plate_timing::plate_timing;
     use crate::analysis::powerlaw::sample_power_law;
+    use serde_json::json;
+    use crate::analysis::seeds::points_over;
     use crate::analysis::stats::Resampler;
-    use crate::report::data::load;
-    use crate::report::data::testdb::{empty, insert, FakeRun};
+    use crate::analysis::vn_collapse::{vn_collapse, vn_collapse_matched};
+    use crate::analysis::{fit_all, CriticalMethod, FitOptions, PointStats, COLLAPSE_OBSERVABLES};
+    use crate::store::campaign_results::testdb::{empty, insert, FakeRun};
+
+    /// Campaign `name` of the synthetic store, as the report loads it.
+    fn load(conn: &rusqlite::Connection, name: &str, db: &str) -> CampaignData {
+        crate::report::build::load(conn, name, db, None).unwrap()
+    }
 
     const VC: f64 = 257.0;
     const TAU: f64 = 1.8;
@@ -1193,7 +706,7 @@ mod tests {
     fn known_answers_are_recovered_and_assembled() {
         let conn = empty();
         insert(&conn, "syn", &synthetic(), &[]);
-        let data = load(&conn, "syn", "mem").unwrap();
+        let data = load(&conn, "syn", "mem");
         let fits = fit_all(&data, &quick());
         assert_eq!(fits.groups.len(), 2);
         let g = &fits.groups[0];
@@ -1250,7 +763,14 @@ mod tests {
         assert!((vy.shift.unwrap() - LAMBDA1).abs() < 0.05, "{vy:?}");
         // R = 20 cm has no critical point, and two radii are too few: no R collapse.
         assert!(s.v0.is_none());
-        assert!(collapse_of(&s.vy_radius).unwrap_err().contains("radii"));
+        assert!(
+            matches!(
+                collapse_of(&s.vy_radius).unwrap_err(),
+                Missing::FewRadii { need: 3, most: 1 }
+            ),
+            "{:?}",
+            s.vy_radius
+        );
 
         // fits.json: the documented keys, and nulls with notes for R = 20 cm.
         let json = to_json("syn", &data, &fits);
@@ -1359,7 +879,7 @@ mod tests {
         runs.extend(vns.iter().map(|&vn| vn_run(8.0, 90.0, vn, 1, 0.0)));
         let conn = empty();
         insert(&conn, "vn", &runs, &[]);
-        let data = load(&conn, "vn", "mem").unwrap();
+        let data = load(&conn, "vn", "mem");
         let list = vn_collapse(&data.points);
         assert_eq!(list.len(), 2 * COLLAPSE_OBSERVABLES.len(), "{list:?}");
         assert!(list.iter().all(|c| c.radius != 8.0));
@@ -1456,7 +976,7 @@ mod tests {
         }
         let conn = empty();
         insert(&conn, "m", &runs, &[]);
-        let data = load(&conn, "m", "mem").unwrap();
+        let data = load(&conn, "m", "mem");
         assert_eq!(common_seeds(&data.runs, 5.0), vec![1]);
         assert!(common_seeds(&data.runs, 3.0).is_empty());
         let pts = points_over(&data.runs, 5.0, &[1]);
@@ -1508,7 +1028,7 @@ mod tests {
 
     #[test]
     fn plate_timing_has_the_known_times() {
-        use crate::report::data::testdb::add_series;
+        use crate::store::campaign_results::testdb::add_series;
         // R = 30 cm, theta = 90, v0 = 250, seeds 1-3: the force peaks at 2.0, 2.1,
         // 2.2 ms and E_k is smallest (0.1 E0) 0.1 ms later; the plate pushes from 0.3
         // ms to 4.1, 4.2, 4.3 ms; samples every 0.1 ms. v0 = 500: one run, no series.
@@ -1545,7 +1065,7 @@ mod tests {
                 &rows,
             );
         }
-        let data = load(&conn, "pt", "mem").unwrap();
+        let data = load(&conn, "pt", "mem");
         let list = plate_timing(&data);
         assert_eq!(list.len(), 2);
         let p = &list[0];
@@ -1629,7 +1149,7 @@ mod tests {
             })
             .collect();
         insert(&conn, "low", &runs, &[]);
-        let data = load(&conn, "low", "mem").unwrap();
+        let data = load(&conn, "low", "mem");
         let fits = fit_all(&data, &quick());
         let g = &fits.groups[0];
         assert!(g.primary.is_err());

@@ -5,12 +5,10 @@
 
 use std::fmt::Write;
 
-use serde_json::Value;
-
-use super::data::CampaignData;
 use super::figures::{theta_label, Figure, MissingFigure, Section};
-use super::fits::Fits;
+use super::fits::Note;
 use super::tables::{fmt_num, points_table, Table};
+use crate::analysis::{CampaignData, Fits};
 
 /// Everything `report.md` is made of.
 pub struct ReportParts<'a> {
@@ -18,8 +16,8 @@ pub struct ReportParts<'a> {
     pub data: &'a CampaignData,
     /// The fits.
     pub fits: &'a Fits,
-    /// `fits.json` (its `notes` are listed as missing estimates).
-    pub json: &'a Value,
+    /// Why estimates are missing (the `notes` of `fits.json`).
+    pub notes: &'a [Note],
     /// Grid points without all their runs.
     pub missing: &'a Table,
     /// Critical points.
@@ -70,20 +68,18 @@ fn section_title(s: Section) -> &'static str {
     }
 }
 
-fn note_line(n: &Value) -> String {
+fn note_line(n: &Note) -> String {
     let mut at = Vec::new();
-    for (k, unit) in [("radius", " cm"), ("theta", "°"), ("v0", " cm/s")] {
-        if let Some(x) = n.get(k).and_then(Value::as_f64) {
-            let name = match k {
-                "radius" => "R",
-                "theta" => "θ",
-                _ => "v0",
-            };
+    for (name, x, unit) in [
+        ("R", n.radius, " cm"),
+        ("θ", n.theta, "°"),
+        ("v0", n.v0, " cm/s"),
+    ] {
+        if let Some(x) = x {
             at.push(format!("{name} = {x}{unit}"));
         }
     }
-    let what = n.get("what").and_then(Value::as_str).unwrap_or("?");
-    let reason = n.get("reason").and_then(Value::as_str).unwrap_or("?");
+    let (what, reason) = (&n.what, &n.reason);
     if at.is_empty() {
         format!("- {what}: {reason}")
     } else {
@@ -199,9 +195,8 @@ pub fn render(p: &ReportParts) -> String {
         );
         let _ = writeln!(w, "{}", incomplete.to_markdown());
     }
-    let notes = p.json.get("notes").and_then(Value::as_array);
-    match notes {
-        Some(n) if !n.is_empty() => {
+    match p.notes {
+        n if !n.is_empty() => {
             let _ = writeln!(
                 w,
                 "Estimates that could not be made ({}; `null` in `fits.json`):\n",

@@ -1,13 +1,14 @@
-//! Reports: everything `shatter report` derives from the store for one campaign.
-//! [`data`] reads it with SQL, [`fits`] runs the estimators and assembles
-//! `fits.json`, [`tables`] renders Markdown and CSV, [`figures`] and
-//! [`distributions`] draw the SVG plots (with [`plots`]) and crack patterns (with
-//! [`pictures`]), [`markdown`] writes `report.md`, [`build`] ties them together;
-//! [`model_points`] reports a campaign that sweeps model parameters, point by point;
-//! [`vtk`] writes the frames of one run for ParaView and OVITO.
+//! Reports: everything `shatter report` writes for one campaign, from the store's
+//! rows ([`crate::store::campaign_results`]) and the analysis ([`crate::analysis`]):
+//! [`fits`] assembles `fits.json`, [`reasons`] words why an estimate is missing,
+//! [`tables`] renders Markdown and CSV, [`figures`] and [`distributions`] draw the SVG
+//! plots (with [`plots`]) and crack patterns (with [`pictures`]), [`markdown`] writes
+//! `report.md`, [`build`] ties them together into one report and [`write`] picks one
+//! report or one per model point; [`model_points`] reports a campaign that
+//! sweeps model parameters, point by point; [`vtk`] writes the frames of one run for
+//! ParaView and OVITO.
 
 pub mod build;
-pub mod data;
 pub mod distributions;
 pub mod error;
 pub mod figures;
@@ -16,9 +17,12 @@ pub mod markdown;
 pub mod model_points;
 pub mod pictures;
 pub mod plots;
+pub mod reasons;
 pub mod tables;
 pub mod vtk;
+pub mod write;
 
-pub use build::{write_report, ReportSummary};
+pub use crate::analysis::FitOptions;
+pub use build::ReportSummary;
 pub use error::ReportError;
-pub use fits::FitOptions;
+pub use write::write_report;

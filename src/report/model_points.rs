@@ -12,13 +12,67 @@ use std::path::Path;
 use serde_json::{json, Value};
 
 use super::build::{clear_previous, write_manifest, write_single, ReportSummary};
-use super::data::{load_model_points, CampaignData, ModelPoint, PointStats, Stat};
+use rusqlite::Connection;
+
 use super::error::{write_file, ReportError, Result};
 use super::figures::{crack_file_name, fmt_short, nearest_critical_run, tag, theta_label};
-use super::fits::{FitOptions, Fits, GroupFits, TauAt};
 use super::plots::{write_svg, Plot, PlotPoint, Series, SeriesStyle};
 use super::tables::{fmt_num, Cell, Column, Table};
 use crate::analysis::CriticalMethod;
+use crate::analysis::{CampaignData, FitOptions, Fits, GroupFits, PointStats, Stat, TauAt};
+use crate::store::campaign_results::read_job_params;
+
+/// One model point of a campaign that sweeps model parameters: the values of the
+/// swept keys and the jobs that have them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelPoint {
+    /// The swept keys and their values at this point, in key order.
+    pub values: Vec<(String, serde_json::Value)>,
+    /// Job keys of the campaign at this point.
+    pub keys: Vec<String>,
+}
+
+/// The model points of campaign `name` over the keys `swept`: its jobs grouped by
+/// their values of those keys (read from `params_json`), ordered by the values
+/// (numbers ascending, others as text).
+pub fn load_model_points(
+    conn: &Connection,
+    name: &str,
+    swept: &[String],
+) -> Result<Vec<ModelPoint>> {
+    let mut points: Vec<ModelPoint> = Vec::new();
+    for (key, text) in read_job_params(conn, name)? {
+        let params: serde_json::Value =
+            serde_json::from_str(&text).map_err(|e| ReportError::Params {
+                key: key.clone(),
+                reason: e.to_string(),
+            })?;
+        let values: Vec<(String, serde_json::Value)> = swept
+            .iter()
+            .map(|k| (k.clone(), params[k.as_str()].clone()))
+            .collect();
+        match points.iter_mut().find(|p| p.values == values) {
+            Some(p) => p.keys.push(key),
+            None => points.push(ModelPoint {
+                values,
+                keys: vec![key],
+            }),
+        }
+    }
+    let order = |a: &serde_json::Value, b: &serde_json::Value| match (a.as_f64(), b.as_f64()) {
+        (Some(x), Some(y)) => x.total_cmp(&y),
+        _ => a.to_string().cmp(&b.to_string()),
+    };
+    points.sort_by(|a, b| {
+        a.values
+            .iter()
+            .zip(&b.values)
+            .map(|((_, x), (_, y))| order(x, y))
+            .find(|o| o.is_ne())
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    Ok(points)
+}
 
 /// Smallest and largest fragment, in polygon masses, of the "intermediate" mass
 /// fraction.

@@ -7,9 +7,12 @@
 
 use std::fmt::Write;
 
-use super::data::{CampaignData, GridStatus, PointStats, Stat};
-use super::fits::{collapse_of, Estimate, Fits, VnCollapse, MS};
-use crate::analysis::{LogLinearFit, SideFit};
+use super::fits::MS;
+use crate::analysis::{
+    collapse_of, CampaignData, Estimate, Fits, GroupFits, LogLinearFit, Missing, PointStats,
+    SideFit, Stat, VnCollapse,
+};
+use crate::store::campaign_results::GridStatus;
 
 /// One cell of a table.
 #[derive(Debug, Clone, PartialEq)]
@@ -315,7 +318,7 @@ pub fn missing_table(data: &CampaignData) -> Table {
     t
 }
 
-fn reason(e: &str) -> Cell {
+fn reason(e: &dyn std::fmt::Display) -> Cell {
     Cell::Text(format!("missing: {e}"))
 }
 
@@ -373,7 +376,7 @@ pub fn log_fit_table(
     name: &str,
     what: &str,
     fits: &Fits,
-    pick: impl Fn(&super::fits::GroupFits) -> &Estimate<LogLinearFit>,
+    pick: impl Fn(&GroupFits) -> &Estimate<LogLinearFit>,
 ) -> Table {
     let mut t = Table::new(
         name,
@@ -392,8 +395,14 @@ pub fn log_fit_table(
     for g in &fits.groups {
         let sides: [(&str, Estimate<&SideFit>); 2] = match pick(g) {
             Ok(f) => [
-                ("above", f.above.as_ref().map_err(|e| e.to_string())),
-                ("below", f.below.as_ref().map_err(|e| e.to_string())),
+                (
+                    "above",
+                    f.above.as_ref().map_err(|e| Missing::from(e.clone())),
+                ),
+                (
+                    "below",
+                    f.below.as_ref().map_err(|e| Missing::from(e.clone())),
+                ),
             ],
             Err(e) => [("above", Err(e.clone())), ("below", Err(e.clone()))],
         };
@@ -487,7 +496,7 @@ pub fn tau_table(fits: &Fits) -> Table {
     t
 }
 
-fn missing_tau(method: &str, e: &str) -> Vec<Cell> {
+fn missing_tau(method: &str, e: &Missing) -> Vec<Cell> {
     vec![
         Cell::Text(method.into()),
         Cell::Missing,
@@ -631,7 +640,7 @@ fn collapse_table(
         let mut cell = |label: &str, e: &Estimate<f64>| match e {
             Ok(x) => Cell::Num(*x),
             Err(e) => {
-                if !why.iter().any(|w| w.ends_with(e.as_str())) {
+                if !why.iter().any(|w| w.ends_with(e.to_string().as_str())) {
                     why.push(format!("{label}: {e}"));
                 }
                 Cell::Missing
@@ -696,10 +705,11 @@ pub fn plate_timing_table(fits: &Fits) -> Table {
         ],
     );
     for p in &fits.plate_timing {
-        let mut why: Vec<&str> = Vec::new();
+        let mut why: Vec<String> = Vec::new();
         for e in [&p.t_ekmin, &p.contact] {
             if let Err(e) = e {
-                if !why.contains(&e.as_str()) {
+                let e = e.to_string();
+                if !why.contains(&e) {
                     why.push(e);
                 }
             }

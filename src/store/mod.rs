@@ -4,6 +4,7 @@
 //! campaign into a compact file ([`export`]). The schema is the SQL interface users
 //! query (`migrations/`, docs/ARCHITECTURE.md "Store").
 
+pub mod campaign_results;
 pub mod db;
 pub mod export;
 pub mod jobs;

@@ -233,8 +233,8 @@ impl Store {
         let mut stmt = self.conn.prepare(&sql)?;
         let mut rows = stmt.query([key])?;
         if let Some(row) = rows.next()? {
-            for (i, c) in RUN_COLUMNS.iter().enumerate() {
-                out.run.insert((*c).to_string(), json_of(row.get_ref(i)?));
+            for c in RUN_COLUMNS {
+                out.run.insert((*c).to_string(), json_of(row.get_ref(*c)?));
             }
         }
         for (table, dest) in [

@@ -4,39 +4,86 @@
 //! only take effect while the job is still claimed by the writing process, so a job
 //! that was reclaimed meanwhile is never written twice.
 
-use rusqlite::{params, Transaction};
+use rusqlite::types::Value;
+use rusqlite::{params, params_from_iter, Transaction};
 
 use super::db::{Store, StoreError};
 use super::jobs::{Worker, NOW};
-use crate::sim::RunResult;
+use crate::sim::{RunResult, StopReason};
 
-/// The `runs` columns besides `key`, named as in `simulate --json`.
-pub const RUN_COLUMNS: [&str; 24] = [
-    "model_version",
-    "n_polygons",
-    "n_beams",
-    "n_broken",
-    "damage_ratio",
-    "n_fragments",
-    "m_total",
-    "m_max",
-    "m_2nd",
-    "moment_1",
-    "moment_2",
-    "m_avg",
-    "e0",
-    "e_kinetic_final",
-    "e_broken",
-    "plate_force_max",
-    "t_plate_force_max",
-    "t_contact",
-    "steps",
-    "dt",
-    "t_end",
-    "stop_reason",
-    "wall_seconds",
-    "polygon_steps_per_second",
-];
+/// Declares the observables of a run that `runs` stores, once: each is a field of
+/// [`RunResult`] and the column of the same name. From the list come
+/// [`RUN_COLUMNS`] (the names, for the insert, the reads and the comparisons of
+/// `verify`) and [`run_values`] (the values, in the same order); a field and its
+/// column cannot be swapped, as both are the one identifier.
+macro_rules! run_columns {
+    ($($field:ident),* $(,)?) => {
+        /// The `runs` columns besides `key`, named as in `simulate --json`.
+        pub const RUN_COLUMNS: &[&str] = &[$(stringify!($field)),*];
+
+        /// The values of [`RUN_COLUMNS`] of `r`, in their order.
+        fn run_values(r: &RunResult) -> Vec<Value> {
+            vec![$(r.$field.column_value()),*]
+        }
+    };
+}
+
+run_columns!(
+    model_version,
+    n_polygons,
+    n_beams,
+    n_broken,
+    damage_ratio,
+    n_fragments,
+    m_total,
+    m_max,
+    m_2nd,
+    moment_1,
+    moment_2,
+    m_avg,
+    e0,
+    e_kinetic_final,
+    e_broken,
+    plate_force_max,
+    t_plate_force_max,
+    t_contact,
+    steps,
+    dt,
+    t_end,
+    stop_reason,
+    wall_seconds,
+    polygon_steps_per_second,
+);
+
+/// A field of [`RunResult`] as the value of its `runs` column.
+trait ColumnValue {
+    fn column_value(&self) -> Value;
+}
+
+impl ColumnValue for f64 {
+    fn column_value(&self) -> Value {
+        Value::Real(*self)
+    }
+}
+
+impl ColumnValue for u32 {
+    fn column_value(&self) -> Value {
+        Value::Integer(i64::from(*self))
+    }
+}
+
+impl ColumnValue for u64 {
+    /// As SQLite's signed integer (a step count far below 2^63).
+    fn column_value(&self) -> Value {
+        Value::Integer(*self as i64)
+    }
+}
+
+impl ColumnValue for StopReason {
+    fn column_value(&self) -> Value {
+        Value::Text(self.as_str().to_string())
+    }
+}
 
 impl Store {
     /// Stores `result` for `key` and marks it `done`, in one transaction. Returns
@@ -100,33 +147,8 @@ fn insert_result(tx: &Transaction, key: &str, r: &RunResult) -> Result<(), Store
         RUN_COLUMNS.join(", "),
         placeholders.join(", ")
     ))?;
-    run.execute(params![
-        key,
-        r.model_version,
-        r.n_polygons,
-        r.n_beams,
-        r.n_broken,
-        r.damage_ratio,
-        r.n_fragments,
-        r.m_total,
-        r.m_max,
-        r.m_2nd,
-        r.moment_1,
-        r.moment_2,
-        r.m_avg,
-        r.e0,
-        r.e_kinetic_final,
-        r.e_broken,
-        r.plate_force_max,
-        r.t_plate_force_max,
-        r.t_contact,
-        r.steps as i64,
-        r.dt,
-        r.t_end,
-        r.stop_reason.as_str(),
-        r.wall_seconds,
-        r.polygon_steps_per_second,
-    ])?;
+    let values = std::iter::once(Value::Text(key.to_string())).chain(run_values(r));
+    run.execute(params_from_iter(values))?;
     let run_id = tx.last_insert_rowid();
     let mut frag = tx.prepare_cached(
         "INSERT INTO fragment_rows (run_id, idx, mass, n_polygons, x, y, vx, vy)
@@ -262,6 +284,31 @@ mod tests {
             assert!(RUN_COLUMNS.contains(&k.as_str()), "runs lacks column {k}");
         }
         assert_eq!(scalar.len(), RUN_COLUMNS.len());
+    }
+
+    /// The `runs` table has exactly the declared columns (with `run_id` and `key`),
+    /// and the `run_points` view, which `report` reads, shows every one of them.
+    #[test]
+    fn the_schema_has_the_declared_run_columns() {
+        let dir = tempfile::tempdir().unwrap();
+        let s = Store::open(&dir.path().join("s.sqlite")).unwrap();
+        let columns = |t: &str| -> Vec<String> {
+            let mut stmt = s
+                .conn()
+                .prepare(&format!("SELECT name FROM pragma_table_info('{t}')"))
+                .unwrap();
+            stmt.query_map([], |r| r.get(0))
+                .unwrap()
+                .collect::<rusqlite::Result<Vec<String>>>()
+                .unwrap()
+        };
+        let mut runs = columns("runs");
+        runs.retain(|c| c != "run_id" && c != "key");
+        assert_eq!(runs, RUN_COLUMNS, "runs columns in the declared order");
+        let view = columns("run_points");
+        for c in RUN_COLUMNS {
+            assert!(view.iter().any(|v| v == c), "run_points lacks {c}");
+        }
     }
 
     #[test]

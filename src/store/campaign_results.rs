@@ -1,19 +1,20 @@
-//! Loading one campaign's results from the store with plain SQL: one query per table,
-//! no per-row round trips. Means and standard errors over seeds per (R, theta, v0)
-//! are aggregated in SQL (two passes in one statement: the group means, then the sum
-//! of squared deviations from them, which stays accurate where a sum of squares would
-//! cancel). The per-run rows and fragments that the estimators need are read in one
-//! query each; of the time series of every run only what the plate-timing table needs
-//! (the kinetic-energy minimum and the contact interval, aggregated per run in SQL);
-//! whole time series, broken beams and parameters only for the few jobs that are
-//! drawn.
+//! Reading one campaign's results back for the analysis: the campaign row, the job
+//! counts per grid point, every finished run's observables (read by column name),
+//! its fragments, a summary of its time series, the code versions, and for the few
+//! jobs a report draws their whole series and broken beams. One query per table, no
+//! per-row round trips; the keys of a subset travel as one JSON array. Of the time
+//! series of every run only what the plate-timing table needs is read (the
+//! kinetic-energy minimum and the contact interval, aggregated per run in SQL).
 
 use std::collections::HashMap;
 
 use rusqlite::{params, Connection};
 
-use super::error::{ReportError, Result};
+use super::db::StoreError;
 use crate::sim::Break;
+
+/// Result alias of the reads.
+type Result<T> = std::result::Result<T, StoreError>;
 
 /// The campaign row.
 #[derive(Debug, Clone, PartialEq)]
@@ -74,54 +75,6 @@ impl RunRow {
     pub fn unit_mass(&self) -> f64 {
         self.m_total / self.n_polygons.max(1) as f64
     }
-}
-
-/// Mean and standard error of the mean over the seeds of one grid point.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct Stat {
-    /// Mean.
-    pub mean: f64,
-    /// Standard error of the mean (sample sd / sqrt(n)); `None` for a single run.
-    pub se: Option<f64>,
-}
-
-impl Stat {
-    /// From the mean, the sum of squared deviations and the count.
-    fn from_moments(mean: f64, ssd: f64, n: usize) -> Stat {
-        let se = (n > 1).then(|| (ssd.max(0.0) / (n - 1) as f64 / n as f64).sqrt());
-        Stat { mean, se }
-    }
-}
-
-/// The seed averages at one grid point (R, theta, v0).
-#[derive(Debug, Clone, PartialEq)]
-pub struct PointStats {
-    /// Disc radius R (cm).
-    pub radius: f64,
-    /// Impact angle (degrees).
-    pub theta: f64,
-    /// Impact speed v0 (cm/s).
-    pub v0: f64,
-    /// Normal speed v_n (cm/s).
-    pub vn: f64,
-    /// Finished runs (seeds) averaged.
-    pub runs: usize,
-    /// Mean specific energy E0/m_tot (erg/g).
-    pub specific_energy: f64,
-    /// m_max / m_tot.
-    pub m_max: Stat,
-    /// m_2nd / m_tot.
-    pub m_2nd: Stat,
-    /// (M2/M1) / m_tot.
-    pub m_avg: Stat,
-    /// N_f.
-    pub n_fragments: Stat,
-    /// Damage ratio d.
-    pub damage: Stat,
-    /// e_kinetic_final / e0.
-    pub e_kinetic: Stat,
-    /// Plate force peak (dyn per cm of thickness).
-    pub plate_force: Stat,
 }
 
 /// Job counts by status at one grid point (R, theta, v0) of the campaign.
@@ -192,111 +145,96 @@ impl SeriesSummary {
     }
 }
 
-/// Everything the report needs of one campaign.
+/// What the store holds of one campaign (or of the jobs of one model point of it).
 #[derive(Debug, Clone, PartialEq)]
-pub struct CampaignData {
+pub struct CampaignRows {
     /// The campaign.
     pub info: CampaignInfo,
-    /// Finished runs, ordered by (R, theta, v0, seed).
+    /// Finished runs, ordered by (R, theta descending, v0, seed).
     pub runs: Vec<RunRow>,
     /// Fragments of each run (parallel to `runs`).
     pub fragments: Vec<RunFragments>,
     /// Time-series summary of each run (parallel to `runs`; `None`: no series stored).
     pub series: Vec<Option<SeriesSummary>>,
-    /// Seed averages per grid point with at least one finished run, ordered.
-    pub points: Vec<PointStats>,
     /// Job counts per grid point (every point of the campaign), ordered.
     pub grid: Vec<GridStatus>,
     /// Code and model versions of the finished runs.
     pub versions: Vec<VersionCount>,
 }
 
-impl CampaignData {
-    /// Grid points with fewer finished runs than jobs.
-    pub fn incomplete(&self) -> impl Iterator<Item = &GridStatus> {
-        self.grid.iter().filter(|g| g.done < g.jobs)
-    }
+/// The JSON array of `keys` that the queries of a subset take (`None`: all jobs).
+fn scope_list(keys: Option<&[String]>) -> Option<String> {
+    keys.map(|k| serde_json::Value::from(k.to_vec()).to_string())
 }
 
-/// Loads campaign `name`. Errors if the campaign does not exist or has no finished
-/// run; `db` names the database in messages.
-pub fn load(conn: &Connection, name: &str, db: &str) -> Result<CampaignData> {
-    load_scoped(conn, name, db, None)
-}
-
-/// Loads the jobs `keys` of campaign `name` (all of its jobs for `None`): one model
-/// point of a campaign that sweeps model parameters.
-pub fn load_scoped(
-    conn: &Connection,
-    name: &str,
-    db: &str,
-    keys: Option<&[String]>,
-) -> Result<CampaignData> {
-    let list = keys.map(|k| serde_json::Value::from(k.to_vec()).to_string());
-    let scope = list.as_deref();
-    let info = load_info(conn, name, db)?;
-    let grid = load_grid(conn, name, scope)?;
-    let total = |f: fn(&GridStatus) -> usize| grid.iter().map(f).sum::<usize>();
-    if total(|g| g.done) == 0 {
-        return Err(ReportError::NoRuns {
-            name: name.to_string(),
-            jobs: total(|g| g.jobs),
-            pending: total(|g| g.pending),
-            running: total(|g| g.running),
-            failed: total(|g| g.failed),
-        });
-    }
-    let runs = load_runs(conn, name, scope)?;
-    let fragments = load_fragments(conn, name, scope, &runs)?;
-    let series = load_series_summaries(conn, name, scope, &runs)?;
-    let points = load_points(conn, name, scope)?;
-    let versions = load_versions(conn, name, scope)?;
-    Ok(CampaignData {
-        info,
-        runs,
-        fragments,
-        series,
-        points,
-        grid,
-        versions,
-    })
-}
-
-fn load_info(conn: &Connection, name: &str, db: &str) -> Result<CampaignInfo> {
+/// The campaign row of `name` (`None` if there is none); `db` names the database in
+/// the report.
+pub fn read_info(conn: &Connection, name: &str, db: &str) -> Result<Option<CampaignInfo>> {
     let mut stmt =
         conn.prepare("SELECT name, description, spec_file FROM campaigns WHERE name = ?1")?;
     let found = stmt
         .query_map([name], |r| {
             Ok(CampaignInfo {
-                name: r.get(0)?,
-                description: r.get(1)?,
-                spec_file: r.get(2)?,
+                name: r.get("name")?,
+                description: r.get("description")?,
+                spec_file: r.get("spec_file")?,
                 db: db.to_string(),
             })
         })?
         .next()
         .transpose()?;
-    match found {
-        Some(info) => Ok(info),
-        None => {
-            let mut stmt = conn.prepare("SELECT name FROM campaigns ORDER BY name")?;
-            let known = stmt
-                .query_map([], |r| r.get::<_, String>(0))?
-                .collect::<rusqlite::Result<Vec<_>>>()?;
-            Err(ReportError::UnknownCampaign {
-                name: name.to_string(),
-                db: db.to_string(),
-                known,
-            })
-        }
-    }
+    Ok(found)
+}
+
+/// The names of the campaigns in the database, sorted.
+pub fn campaign_names(conn: &Connection) -> Result<Vec<String>> {
+    let mut stmt = conn.prepare("SELECT name FROM campaigns ORDER BY name")?;
+    let known = stmt
+        .query_map([], |r| r.get::<_, String>("name"))?
+        .collect::<rusqlite::Result<Vec<_>>>()?;
+    Ok(known)
+}
+
+/// The job counts per grid point of the jobs `keys` of campaign `name` (all of its
+/// jobs for `None`), ordered by (R, theta descending, v0).
+pub fn read_grid(
+    conn: &Connection,
+    name: &str,
+    keys: Option<&[String]>,
+) -> Result<Vec<GridStatus>> {
+    load_grid(conn, name, scope_list(keys).as_deref())
+}
+
+/// The finished runs of the jobs `keys` of campaign `name` (all for `None`) with their
+/// fragments, series summaries and versions; `info` and `grid` as read before.
+pub fn read_campaign(
+    conn: &Connection,
+    info: CampaignInfo,
+    grid: Vec<GridStatus>,
+    keys: Option<&[String]>,
+) -> Result<CampaignRows> {
+    let list = scope_list(keys);
+    let scope = list.as_deref();
+    let name = info.name.clone();
+    let runs = load_runs(conn, &name, scope)?;
+    let fragments = load_fragments(conn, &name, scope, &runs)?;
+    let series = load_series_summaries(conn, &name, scope, &runs)?;
+    let versions = load_versions(conn, &name, scope)?;
+    Ok(CampaignRows {
+        info,
+        runs,
+        fragments,
+        series,
+        grid,
+        versions,
+    })
 }
 
 fn load_grid(conn: &Connection, name: &str, scope: Option<&str>) -> Result<Vec<GridStatus>> {
     let mut stmt = conn.prepare(
-        "SELECT j.radius, j.theta, j.v0, COUNT(*),
-                SUM(j.status = 'done'), SUM(j.status = 'pending'),
-                SUM(j.status = 'running'), SUM(j.status = 'failed')
+        "SELECT j.radius AS radius, j.theta AS theta, j.v0 AS v0, COUNT(*) AS jobs,
+                SUM(j.status = 'done') AS done, SUM(j.status = 'pending') AS pending,
+                SUM(j.status = 'running') AS running, SUM(j.status = 'failed') AS failed
          FROM campaign_jobs cj JOIN jobs j ON j.key = cj.key
          WHERE cj.campaign = ?1 AND (?2 IS NULL OR cj.key IN (SELECT value FROM json_each(?2)))
          GROUP BY j.radius, j.theta, j.v0
@@ -305,14 +243,14 @@ fn load_grid(conn: &Connection, name: &str, scope: Option<&str>) -> Result<Vec<G
     let rows = stmt
         .query_map(params![name, scope], |r| {
             Ok(GridStatus {
-                radius: r.get(0)?,
-                theta: r.get(1)?,
-                v0: r.get(2)?,
-                jobs: r.get::<_, i64>(3)? as usize,
-                done: r.get::<_, i64>(4)? as usize,
-                pending: r.get::<_, i64>(5)? as usize,
-                running: r.get::<_, i64>(6)? as usize,
-                failed: r.get::<_, i64>(7)? as usize,
+                radius: r.get("radius")?,
+                theta: r.get("theta")?,
+                v0: r.get("v0")?,
+                jobs: r.get::<_, i64>("jobs")? as usize,
+                done: r.get::<_, i64>("done")? as usize,
+                pending: r.get::<_, i64>("pending")? as usize,
+                running: r.get::<_, i64>("running")? as usize,
+                failed: r.get::<_, i64>("failed")? as usize,
             })
         })?
         .collect::<rusqlite::Result<Vec<_>>>()?;
@@ -323,7 +261,7 @@ fn load_runs(conn: &Connection, name: &str, scope: Option<&str>) -> Result<Vec<R
     let mut stmt = conn.prepare(
         "SELECT key, radius, theta, v0, vn, seed, n_polygons, m_total, m_max, m_2nd,
                 m_avg, n_fragments, damage_ratio, e0, specific_energy, plate_force_max,
-                t_plate_force_max, e_kinetic_final / e0
+                t_plate_force_max, e_kinetic_final / e0 AS e_kinetic_over_e0
          FROM campaign_points
          WHERE campaign = ?1 AND (?2 IS NULL OR key IN (SELECT value FROM json_each(?2)))
          ORDER BY radius, theta DESC, v0, seed",
@@ -331,24 +269,24 @@ fn load_runs(conn: &Connection, name: &str, scope: Option<&str>) -> Result<Vec<R
     let rows = stmt
         .query_map(params![name, scope], |r| {
             Ok(RunRow {
-                key: r.get(0)?,
-                radius: r.get(1)?,
-                theta: r.get(2)?,
-                v0: r.get(3)?,
-                vn: r.get(4)?,
-                seed: r.get(5)?,
-                n_polygons: r.get(6)?,
-                m_total: r.get(7)?,
-                m_max: r.get(8)?,
-                m_2nd: r.get(9)?,
-                m_avg: r.get(10)?,
-                n_fragments: r.get(11)?,
-                damage_ratio: r.get(12)?,
-                e0: r.get(13)?,
-                specific_energy: r.get(14)?,
-                plate_force_max: r.get(15)?,
-                t_plate_force_max: r.get(16)?,
-                e_kinetic_over_e0: r.get(17)?,
+                key: r.get("key")?,
+                radius: r.get("radius")?,
+                theta: r.get("theta")?,
+                v0: r.get("v0")?,
+                vn: r.get("vn")?,
+                seed: r.get("seed")?,
+                n_polygons: r.get("n_polygons")?,
+                m_total: r.get("m_total")?,
+                m_max: r.get("m_max")?,
+                m_2nd: r.get("m_2nd")?,
+                m_avg: r.get("m_avg")?,
+                n_fragments: r.get("n_fragments")?,
+                damage_ratio: r.get("damage_ratio")?,
+                e0: r.get("e0")?,
+                specific_energy: r.get("specific_energy")?,
+                plate_force_max: r.get("plate_force_max")?,
+                t_plate_force_max: r.get("t_plate_force_max")?,
+                e_kinetic_over_e0: r.get("e_kinetic_over_e0")?,
             })
         })?
         .collect::<rusqlite::Result<Vec<_>>>()?;
@@ -368,7 +306,7 @@ fn load_fragments(
         .collect();
     let mut out = vec![RunFragments::default(); runs.len()];
     let mut stmt = conn.prepare(
-        "SELECT f.key, f.mass, f.vx, f.vy
+        "SELECT f.key AS key, f.mass AS mass, f.vx AS vx, f.vy AS vy
          FROM campaign_jobs cj JOIN fragments f ON f.key = cj.key
          WHERE cj.campaign = ?1 AND (?2 IS NULL OR cj.key IN (SELECT value FROM json_each(?2)))
          ORDER BY f.key, f.idx",
@@ -376,7 +314,7 @@ fn load_fragments(
     let mut rows = stmt.query(params![name, scope])?;
     let mut last: Option<(String, usize)> = None;
     while let Some(r) = rows.next()? {
-        let key = r.get_ref(0)?.as_str().map_err(rusqlite::Error::from)?;
+        let key = r.get_ref("key")?.as_str().map_err(rusqlite::Error::from)?;
         let slot = match &last {
             Some((k, i)) if k == key => Some(*i),
             _ => {
@@ -387,9 +325,9 @@ fn load_fragments(
         };
         if let Some(i) = slot {
             let f = &mut out[i];
-            f.mass.push(r.get(1)?);
-            f.vx.push(r.get(2)?);
-            f.vy.push(r.get(3)?);
+            f.mass.push(r.get("mass")?);
+            f.vx.push(r.get("vx")?);
+            f.vy.push(r.get("vy")?);
         }
     }
     Ok(out)
@@ -420,96 +358,32 @@ fn load_series_summaries(
                            MIN(CASE WHEN plate_force > 0 THEN t END) AS c0,
                            MAX(CASE WHEN plate_force > 0 THEN t END) AS c1
                     FROM s GROUP BY key)
-         SELECT a.key, a.n, a.t0, a.t1, a.ek, MIN(s.t), a.c0, a.c1
+         SELECT a.key AS key, a.n AS n, a.t0 AS t0, a.t1 AS t1, a.ek AS ek, MIN(s.t) AS t_ek,
+                a.c0 AS c0, a.c1 AS c1
          FROM a JOIN s ON s.key = a.key AND s.e_kinetic = a.ek
          GROUP BY a.key",
     )?;
     let mut rows = stmt.query(params![name, scope])?;
     while let Some(r) = rows.next()? {
-        let key = r.get_ref(0)?.as_str().map_err(rusqlite::Error::from)?;
+        let key = r.get_ref("key")?.as_str().map_err(rusqlite::Error::from)?;
         let Some(&i) = index.get(key) else { continue };
-        let c0: Option<f64> = r.get(6)?;
-        let c1: Option<f64> = r.get(7)?;
+        let c0: Option<f64> = r.get("c0")?;
+        let c1: Option<f64> = r.get("c1")?;
         out[i] = Some(SeriesSummary {
-            samples: r.get::<_, i64>(1)? as usize,
-            t_first: r.get(2)?,
-            t_last: r.get(3)?,
-            e_kinetic_min: r.get(4)?,
-            t_e_kinetic_min: r.get(5)?,
+            samples: r.get::<_, i64>("n")? as usize,
+            t_first: r.get("t0")?,
+            t_last: r.get("t1")?,
+            e_kinetic_min: r.get("ek")?,
+            t_e_kinetic_min: r.get("t_ek")?,
             contact: c0.zip(c1),
         });
     }
     Ok(out)
 }
 
-fn load_points(conn: &Connection, name: &str, scope: Option<&str>) -> Result<Vec<PointStats>> {
-    // The observables per run, normalised as in the tables.
-    const OBS: [&str; 7] = [
-        "m_max / m_total",
-        "m_2nd / m_total",
-        "m_avg / m_total",
-        "n_fragments",
-        "damage_ratio",
-        "e_kinetic_final / e0",
-        "plate_force_max",
-    ];
-    let cols: Vec<String> = OBS
-        .iter()
-        .enumerate()
-        .map(|(k, e)| format!("{e} AS o{k}"))
-        .collect();
-    let means: Vec<String> = (0..OBS.len())
-        .map(|k| format!("AVG(o{k}) AS o{k}"))
-        .collect();
-    let outer: Vec<String> = (0..OBS.len())
-        .map(|k| format!("m.o{k}, SUM((p.o{k} - m.o{k}) * (p.o{k} - m.o{k}))"))
-        .collect();
-    let sql = format!(
-        "WITH p AS (SELECT radius, theta, v0, vn, specific_energy, {cols}
-                    FROM campaign_points
-                    WHERE campaign = ?1
-                      AND (?2 IS NULL OR key IN (SELECT value FROM json_each(?2)))),
-              m AS (SELECT radius, theta, v0, COUNT(*) AS n, AVG(vn) AS vn,
-                           AVG(specific_energy) AS se, {means}
-                    FROM p GROUP BY radius, theta, v0)
-         SELECT m.radius, m.theta, m.v0, m.n, m.vn, m.se, {outer}
-         FROM m JOIN p ON p.radius = m.radius AND p.theta = m.theta AND p.v0 = m.v0
-         GROUP BY m.radius, m.theta, m.v0
-         ORDER BY m.radius, m.theta DESC, m.v0",
-        cols = cols.join(", "),
-        means = means.join(", "),
-        outer = outer.join(", "),
-    );
-    let mut stmt = conn.prepare(&sql)?;
-    let rows = stmt
-        .query_map(params![name, scope], |r| {
-            let n = r.get::<_, i64>(3)? as usize;
-            let stat = |k: usize| -> rusqlite::Result<Stat> {
-                Ok(Stat::from_moments(r.get(6 + 2 * k)?, r.get(7 + 2 * k)?, n))
-            };
-            Ok(PointStats {
-                radius: r.get(0)?,
-                theta: r.get(1)?,
-                v0: r.get(2)?,
-                runs: n,
-                vn: r.get(4)?,
-                specific_energy: r.get(5)?,
-                m_max: stat(0)?,
-                m_2nd: stat(1)?,
-                m_avg: stat(2)?,
-                n_fragments: stat(3)?,
-                damage: stat(4)?,
-                e_kinetic: stat(5)?,
-                plate_force: stat(6)?,
-            })
-        })?
-        .collect::<rusqlite::Result<Vec<_>>>()?;
-    Ok(rows)
-}
-
 fn load_versions(conn: &Connection, name: &str, scope: Option<&str>) -> Result<Vec<VersionCount>> {
     let mut stmt = conn.prepare(
-        "SELECT j.code_version, j.model_version, COUNT(*)
+        "SELECT j.code_version AS code_version, j.model_version AS model_version, COUNT(*) AS runs
          FROM campaign_jobs cj JOIN jobs j ON j.key = cj.key
          JOIN runs r ON r.key = j.key
          WHERE cj.campaign = ?1 AND (?2 IS NULL OR cj.key IN (SELECT value FROM json_each(?2)))
@@ -519,9 +393,9 @@ fn load_versions(conn: &Connection, name: &str, scope: Option<&str>) -> Result<V
     let rows = stmt
         .query_map(params![name, scope], |r| {
             Ok(VersionCount {
-                code_version: r.get(0)?,
-                model_version: r.get(1)?,
-                runs: r.get::<_, i64>(2)? as usize,
+                code_version: r.get("code_version")?,
+                model_version: r.get("model_version")?,
+                runs: r.get::<_, i64>("runs")? as usize,
             })
         })?
         .collect::<rusqlite::Result<Vec<_>>>()?;
@@ -561,7 +435,7 @@ pub fn load_details(conn: &Connection, keys: &[String]) -> Result<HashMap<String
         )?;
         let mut rows = stmt.query([&list])?;
         while let Some(r) = rows.next()? {
-            out.entry(r.get(0)?).or_default().params_json = r.get(1)?;
+            out.entry(r.get("key")?).or_default().params_json = r.get("params_json")?;
         }
     }
     {
@@ -571,10 +445,10 @@ pub fn load_details(conn: &Connection, keys: &[String]) -> Result<HashMap<String
         )?;
         let mut rows = stmt.query([&list])?;
         while let Some(r) = rows.next()? {
-            let s = &mut out.entry(r.get(0)?).or_default().series;
-            s.t.push(r.get(1)?);
-            s.plate_force.push(r.get(2)?);
-            s.e_kinetic.push(r.get(3)?);
+            let s = &mut out.entry(r.get("key")?).or_default().series;
+            s.t.push(r.get("t")?);
+            s.plate_force.push(r.get("plate_force")?);
+            s.e_kinetic.push(r.get("e_kinetic")?);
         }
     }
     {
@@ -584,26 +458,16 @@ pub fn load_details(conn: &Connection, keys: &[String]) -> Result<HashMap<String
         )?;
         let mut rows = stmt.query([&list])?;
         while let Some(r) = rows.next()? {
-            out.entry(r.get(0)?).or_default().breaks.push(Break {
-                beam: r.get::<_, i64>(1)? as u32,
-                i: r.get::<_, i64>(2)? as u32,
-                j: r.get::<_, i64>(3)? as u32,
-                t: r.get(4)?,
-                step: r.get::<_, i64>(5)? as u64,
+            out.entry(r.get("key")?).or_default().breaks.push(Break {
+                beam: r.get::<_, i64>("beam")? as u32,
+                i: r.get::<_, i64>("i")? as u32,
+                j: r.get::<_, i64>("j")? as u32,
+                t: r.get("t")?,
+                step: r.get::<_, i64>("step")? as u64,
             });
         }
     }
     Ok(out)
-}
-
-/// One model point of a campaign that sweeps model parameters: the values of the
-/// swept keys and the jobs that have them.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ModelPoint {
-    /// The swept keys and their values at this point, in key order.
-    pub values: Vec<(String, serde_json::Value)>,
-    /// Job keys of the campaign at this point.
-    pub keys: Vec<String>,
 }
 
 /// The model keys campaign `name` sweeps (the `swept` list of its `model_json`;
@@ -613,7 +477,7 @@ pub fn swept_keys(conn: &Connection, name: &str) -> Result<Vec<String>> {
         .query_row(
             "SELECT model_json FROM campaigns WHERE name = ?1",
             [name],
-            |r| r.get(0),
+            |r| r.get("model_json"),
         )
         .map(Some)
         .or_else(|e| match e {
@@ -633,58 +497,24 @@ pub fn swept_keys(conn: &Connection, name: &str) -> Result<Vec<String>> {
         .unwrap_or_default())
 }
 
-/// The model points of campaign `name` over the keys `swept`: its jobs grouped by
-/// their values of those keys (read from `params_json`), ordered by the values
-/// (numbers ascending, others as text).
-pub fn load_model_points(
-    conn: &Connection,
-    name: &str,
-    swept: &[String],
-) -> Result<Vec<ModelPoint>> {
+/// The jobs of campaign `name` with their stored parameters (`jobs.params_json`), in
+/// the campaign's order: (key, params_json).
+pub fn read_job_params(conn: &Connection, name: &str) -> Result<Vec<(String, String)>> {
     let mut stmt = conn.prepare(
-        "SELECT j.key, j.params_json FROM campaign_jobs cj JOIN jobs j ON j.key = cj.key
+        "SELECT j.key AS key, j.params_json AS params_json
+         FROM campaign_jobs cj JOIN jobs j ON j.key = cj.key
          WHERE cj.campaign = ?1 ORDER BY cj.position",
     )?;
-    let mut rows = stmt.query([name])?;
-    let mut points: Vec<ModelPoint> = Vec::new();
-    while let Some(r) = rows.next()? {
-        let key: String = r.get(0)?;
-        let text: String = r.get(1)?;
-        let params: serde_json::Value =
-            serde_json::from_str(&text).map_err(|e| ReportError::Params {
-                key: key.clone(),
-                reason: e.to_string(),
-            })?;
-        let values: Vec<(String, serde_json::Value)> = swept
-            .iter()
-            .map(|k| (k.clone(), params[k.as_str()].clone()))
-            .collect();
-        match points.iter_mut().find(|p| p.values == values) {
-            Some(p) => p.keys.push(key),
-            None => points.push(ModelPoint {
-                values,
-                keys: vec![key],
-            }),
-        }
-    }
-    let order = |a: &serde_json::Value, b: &serde_json::Value| match (a.as_f64(), b.as_f64()) {
-        (Some(x), Some(y)) => x.total_cmp(&y),
-        _ => a.to_string().cmp(&b.to_string()),
-    };
-    points.sort_by(|a, b| {
-        a.values
-            .iter()
-            .zip(&b.values)
-            .map(|((_, x), (_, y))| order(x, y))
-            .find(|o| o.is_ne())
-            .unwrap_or(std::cmp::Ordering::Equal)
-    });
-    Ok(points)
+    let rows = stmt
+        .query_map([name], |r| Ok((r.get("key")?, r.get("params_json")?)))?
+        .collect::<rusqlite::Result<Vec<_>>>()?;
+    Ok(rows)
 }
 
 #[cfg(test)]
 pub(crate) mod testdb {
-    //! A synthetic in-memory store for the report's unit tests.
+    //! A synthetic in-memory store for the unit tests of the reads, the analysis and
+    //! the report.
 
     use rusqlite::{params, Connection};
 
@@ -810,6 +640,14 @@ pub(crate) mod testdb {
 mod tests {
     use super::testdb::*;
     use super::*;
+    use crate::analysis::seeds::point_stats;
+
+    /// Every stored row of campaign `name`.
+    fn load(conn: &Connection, name: &str, db: &str) -> CampaignRows {
+        let info = read_info(conn, name, db).unwrap().unwrap();
+        let grid = read_grid(conn, name, None).unwrap();
+        read_campaign(conn, info, grid, None).unwrap()
+    }
 
     fn run(v0: f64, seed: i64, m_max: f64, force: f64) -> FakeRun {
         FakeRun {
@@ -838,10 +676,11 @@ mod tests {
             run(200.0, 1, 50.0, 2e8),
         ];
         insert(&conn, "c", &runs, &[run(300.0, 1, 1.0, 1.0)]);
-        let d = load(&conn, "c", "mem").unwrap();
+        let d = load(&conn, "c", "mem");
         assert_eq!(d.runs.len(), 4);
-        assert_eq!(d.points.len(), 2);
-        let p = &d.points[0];
+        let points = point_stats(&d.runs);
+        assert_eq!(points.len(), 2);
+        let p = &points[0];
         assert_eq!((p.v0, p.runs), (100.0, 3));
         assert!((p.m_max.mean - 0.8).abs() < 1e-12);
         let se = 0.1 / 3f64.sqrt();
@@ -849,32 +688,21 @@ mod tests {
         assert!((p.plate_force.se.unwrap() - 1.0 / 3f64.sqrt()).abs() < 1e-6);
         assert!((p.e_kinetic.mean - 0.25).abs() < 1e-12);
         assert!((p.m_avg.mean - (1.25 / 1.5) / 100.0).abs() < 1e-12);
-        assert_eq!(d.points[1].m_max.se, None);
+        assert_eq!(points[1].m_max.se, None);
         // Fragments per run, largest first.
         assert_eq!(d.fragments[0].mass, vec![80.0, 1.0, 0.5]);
         assert_eq!(d.fragments[3].vy, vec![1.0, -3.0, 4.0]);
         // The pending point is missing.
-        let missing: Vec<f64> = d.incomplete().map(|g| g.v0).collect();
+        let missing: Vec<f64> = d
+            .grid
+            .iter()
+            .filter(|g| g.done < g.jobs)
+            .map(|g| g.v0)
+            .collect();
         assert_eq!(missing, vec![300.0]);
         assert_eq!(d.versions.len(), 1);
         assert_eq!(d.versions[0].runs, 4);
         assert_eq!(d.versions[0].code_version.as_deref(), Some("test+abc"));
-    }
-
-    #[test]
-    fn unknown_and_empty_campaigns_are_errors() {
-        let conn = empty();
-        insert(&conn, "empty", &[], &[run(100.0, 1, 1.0, 1.0)]);
-        let e = load(&conn, "nope", "mem").unwrap_err().to_string();
-        assert!(
-            e.contains("no campaign named `nope`") && e.contains("empty"),
-            "{e}"
-        );
-        let e = load(&conn, "empty", "mem").unwrap_err().to_string();
-        assert!(
-            e.contains("no finished runs") && e.contains("1 pending"),
-            "{e}"
-        );
     }
 
     #[test]
@@ -896,7 +724,7 @@ mod tests {
                 (4e-3, 0.0, 3.0),
             ],
         );
-        let d = load(&conn, "c", "mem").unwrap();
+        let d = load(&conn, "c", "mem");
         assert_eq!(d.runs[0].t_plate_force_max, 1.5e-3);
         assert_eq!(d.runs[1].plate_force_max, 1.0);
         let s = d.series[0].unwrap();
