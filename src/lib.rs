@@ -3,11 +3,13 @@
 //!
 //! Data flows one way: [`campaign`] expands a spec into jobs; [`runner`] runs them on a
 //! worker pool with the [`sim`] simulator and hands results to [`store`] (SQLite);
-//! [`analysis`] reads the store; [`report`] writes tables, fits and plots; [`verify`]
+//! [`analysis`] estimates from what the store holds; [`report`] writes tables, fits and
+//! plots (drawn with the small chart library [`chart`]); [`verify`]
 //! compares stored jobs with reruns; [`cli`] is the only module that talks to the user.
 
 pub mod analysis;
 pub mod campaign;
+pub mod chart;
 pub mod cli;
 pub mod report;
 pub mod runner;

@@ -19,7 +19,7 @@ use super::tables::{
 };
 use crate::analysis::{fit_all, CampaignData, FitOptions, Fits, GroupFits};
 use crate::store::campaign_results::{
-    campaign_names, load_details, read_campaign, read_grid, read_info, GridStatus,
+    campaign_names, load_details, read_campaign, read_grid, read_info, JobTotals,
 };
 
 /// The file, in a report's folder, that lists the files the report wrote.
@@ -65,14 +65,14 @@ pub fn load(
         });
     };
     let grid = read_grid(conn, name, scope)?;
-    let total = |f: fn(&GridStatus) -> usize| grid.iter().map(f).sum::<usize>();
-    if total(|g| g.done) == 0 {
+    let total = JobTotals::of(&grid);
+    if total.done == 0 {
         return Err(ReportError::NoRuns {
             name: name.to_string(),
-            jobs: total(|g| g.jobs),
-            pending: total(|g| g.pending),
-            running: total(|g| g.running),
-            failed: total(|g| g.failed),
+            jobs: total.jobs,
+            pending: total.pending,
+            running: total.running,
+            failed: total.failed,
         });
     }
     Ok(CampaignData::new(read_campaign(conn, info, grid, scope)?))

@@ -13,12 +13,12 @@
 //! u = (v + lambda p) p^-a, which is p^a n(v).
 
 use super::error::Result;
-use super::figures::{fmt_short, tag, theta_label, FigureSet, Section};
-use super::plots::{AxisScale, Plot, PlotPoint, Series, SeriesStyle};
-use super::tables::{fmt_est, fmt_num};
+use super::figures::{tag, theta_label, FigureSet, Section};
+use super::format::{fmt_est, fmt_num, fmt_short};
 use crate::analysis::collapse::rescale;
 use crate::analysis::powerlaw::{log_histogram, pool_without_largest};
 use crate::analysis::{by_velocity, collapse_of, CampaignData, CollapseFit, Estimate, Fits};
+use crate::chart::{AxisScale, Plot, PlotPoint, Series, SeriesStyle};
 
 /// Most velocities drawn on one histogram plot.
 const MAX_CURVES: usize = 8;

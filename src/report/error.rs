@@ -4,7 +4,7 @@
 
 use thiserror::Error;
 
-use super::plots::PlotError;
+use crate::chart::PlotError;
 use crate::store::StoreError;
 
 /// Why a report could not be written.

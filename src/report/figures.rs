@@ -12,9 +12,10 @@ use std::collections::HashMap;
 use std::path::Path;
 
 use super::error::{write_file, Result};
+use super::format::fmt_short;
 use super::pictures;
-use super::plots::{write_svg, AxisScale, Plot, PlotError, PlotPoint, Series, SeriesStyle};
 use crate::analysis::{CampaignData, Fits, GroupFits, LogLinearFit, PointStats, SideFit, Stat};
+use crate::chart::{write_svg, AxisScale, Plot, PlotError, PlotPoint, Series, SeriesStyle};
 use crate::sim::{label_fragments, Disc, Params};
 use crate::store::campaign_results::JobDetail;
 
@@ -147,11 +148,6 @@ pub fn tag(x: f64) -> String {
 /// `θ = 90°`.
 pub fn theta_label(theta: f64) -> String {
     format!("θ = {}°", fmt_short(theta))
-}
-
-/// A number as short as it reads exactly (`90`, `2.5`).
-pub fn fmt_short(x: f64) -> String {
-    format!("{x}")
 }
 
 fn est_points(

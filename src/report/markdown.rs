@@ -7,8 +7,10 @@ use std::fmt::Write;
 
 use super::figures::{theta_label, Figure, MissingFigure, Section};
 use super::fits::Note;
-use super::tables::{fmt_num, points_table, Table};
+use super::format::fmt_num;
+use super::tables::{points_table, Table};
 use crate::analysis::{CampaignData, Fits};
+use crate::store::campaign_results::JobTotals;
 
 /// Everything `report.md` is made of.
 pub struct ReportParts<'a> {
@@ -127,16 +129,29 @@ pub fn verification_line(db: &str, name: &str) -> String {
     }
 }
 
-/// Renders `report.md`.
+/// Renders `report.md`, section by section.
 pub fn render(p: &ReportParts) -> String {
-    let d = p.data;
     let mut out = String::new();
     let w = &mut out;
+    what_ran(w, p);
+    what_is_missing(w, p);
+    critical_points(w, p);
+    fits(w, p);
+    collapse(w, p);
+    plate_timing(w, p);
+    figures(w, p);
+    seed_averages(w, p);
+    out
+}
+
+/// What ran: the database and spec, the runs, the grid, the versions, the verification.
+fn what_ran(w: &mut String, p: &ReportParts) {
+    let d = p.data;
     let _ = writeln!(w, "# Report: {}\n", d.info.name);
     if !d.info.description.is_empty() {
         let _ = writeln!(w, "{}\n", d.info.description);
     }
-    let jobs: usize = d.grid.iter().map(|g| g.jobs).sum();
+    let jobs = JobTotals::of(&d.grid).jobs;
     let seeds = {
         let mut s: Vec<i64> = d.runs.iter().map(|r| r.seed).collect();
         s.sort_unstable();
@@ -181,7 +196,10 @@ pub fn render(p: &ReportParts) -> String {
         "- This report: `shatter report` {}.\n",
         crate::code_version()
     );
+}
 
+/// What is missing: grid points without their runs, estimates and figures that could not be made.
+fn what_is_missing(w: &mut String, p: &ReportParts) {
     let _ = writeln!(w, "## What is missing\n");
     let incomplete = p.missing;
     if incomplete.rows.is_empty() {
@@ -218,7 +236,10 @@ pub fn render(p: &ReportParts) -> String {
         }
         let _ = writeln!(w);
     }
+}
 
+/// The critical points, with the criterion the fits use per (R, theta).
+fn critical_points(w: &mut String, p: &ReportParts) {
     let _ = writeln!(w, "## Critical points\n");
     let _ = writeln!(
         w,
@@ -248,6 +269,10 @@ pub fn render(p: &ReportParts) -> String {
     }
     let _ = writeln!(w);
     table(w, p.critical);
+}
+
+/// The N_f and damage fits, tau and the velocity scaling.
+fn fits(w: &mut String, p: &ReportParts) {
     let _ = writeln!(w, "## Number of fragments and damage ratio fits\n");
     table(w, p.nf);
     table(w, p.damage);
@@ -262,6 +287,10 @@ pub fn render(p: &ReportParts) -> String {
     table(w, p.tau);
     let _ = writeln!(w, "## Velocity-distribution scaling\n");
     table(w, p.scaling);
+}
+
+/// The collapse onto v_n, over all seeds and over the seeds every grid point has.
+fn collapse(w: &mut String, p: &ReportParts) {
     let _ = writeln!(w, "## Collapse onto v_n\n");
     let _ = writeln!(
         w,
@@ -286,6 +315,10 @@ pub fn render(p: &ReportParts) -> String {
          same lattices.\n"
     );
     table(w, p.vn_collapse_matched);
+}
+
+/// The plate-force peak against the kinetic-energy minimum.
+fn plate_timing(w: &mut String, p: &ReportParts) {
     let _ = writeln!(w, "## Plate-force peak and kinetic-energy minimum\n");
     let _ = writeln!(
         w,
@@ -297,7 +330,10 @@ pub fn render(p: &ReportParts) -> String {
          contact are resolved to the sample interval of the series.\n"
     );
     table(w, p.plate_timing);
+}
 
+/// The figures, by section, with their captions.
+fn figures(w: &mut String, p: &ReportParts) {
     let _ = writeln!(w, "## Figures\n");
     let mut sections: Vec<Section> = p.figures.iter().map(|f| f.section).collect();
     sections.sort();
@@ -309,7 +345,11 @@ pub fn render(p: &ReportParts) -> String {
             let _ = writeln!(w, "*{}* {} ({} runs.)\n", f.title, f.caption, f.runs);
         }
     }
+}
 
+/// The seed averages per (R, theta).
+fn seed_averages(w: &mut String, p: &ReportParts) {
+    let d = p.data;
     let _ = writeln!(w, "## Seed averages per grid point\n");
     let _ = writeln!(
         w,
@@ -327,5 +367,4 @@ pub fn render(p: &ReportParts) -> String {
         let _ = writeln!(w, "### {title} ({} runs)\n", g.runs.len());
         let _ = writeln!(w, "{}", t.to_markdown());
     }
-    out
 }

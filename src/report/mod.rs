@@ -1,22 +1,23 @@
 //! Reports: everything `shatter report` writes for one campaign, from the store's
 //! rows ([`crate::store::campaign_results`]) and the analysis ([`crate::analysis`]):
-//! [`fits`] assembles `fits.json`, [`reasons`] words why an estimate is missing,
-//! [`tables`] renders Markdown and CSV, [`figures`] and [`distributions`] draw the SVG
-//! plots (with [`plots`]) and crack patterns (with [`pictures`]), [`markdown`] writes
+//! [`fits`] is the model of `fits.json` (rows and notes, serialised), [`reasons`]
+//! words why an estimate is missing, [`tables`] renders Markdown and CSV (in the
+//! formats of [`format`]), [`figures`] and [`distributions`] draw the SVG plots (with
+//! [`crate::chart`]) and crack patterns (with [`pictures`]), [`markdown`] writes
 //! `report.md`, [`build`] ties them together into one report and [`write`] picks one
-//! report or one per model point; [`model_points`] reports a campaign that
-//! sweeps model parameters, point by point; [`vtk`] writes the frames of one run for
-//! ParaView and OVITO.
+//! report or one per model point; [`model_points`] reports a campaign that sweeps
+//! model parameters, point by point; [`vtk`] writes the frames of one run for ParaView
+//! and OVITO.
 
 pub mod build;
 pub mod distributions;
 pub mod error;
 pub mod figures;
 pub mod fits;
+pub mod format;
 pub mod markdown;
 pub mod model_points;
 pub mod pictures;
-pub mod plots;
 pub mod reasons;
 pub mod tables;
 pub mod vtk;

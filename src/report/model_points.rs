@@ -9,18 +9,22 @@
 use std::fmt::Write;
 use std::path::Path;
 
-use serde_json::{json, Value};
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+use serde_json::Value;
 
 use super::build::{clear_previous, write_manifest, write_single, ReportSummary};
 use rusqlite::Connection;
 
 use super::error::{write_file, ReportError, Result};
-use super::figures::{crack_file_name, fmt_short, nearest_critical_run, tag, theta_label};
-use super::plots::{write_svg, Plot, PlotPoint, Series, SeriesStyle};
-use super::tables::{fmt_num, Cell, Column, Table};
+use super::figures::{crack_file_name, nearest_critical_run, tag, theta_label};
+use super::format::{fmt_num, fmt_short};
+use super::tables::{Cell, Column, Table};
 use crate::analysis::CriticalMethod;
 use crate::analysis::{CampaignData, FitOptions, Fits, GroupFits, PointStats, Stat, TauAt};
-use crate::store::campaign_results::read_job_params;
+use crate::chart::{write_svg, Plot, PlotPoint, Series, SeriesStyle};
+use crate::store::campaign_results::{read_grid, read_job_params, JobTotals};
 
 /// One model point of a campaign that sweeps model parameters: the values of the
 /// swept keys and the jobs that have them.
@@ -187,39 +191,45 @@ impl Row<'_> {
         intermediate_fraction(self.data, self.group, self.tau()?.v0)
     }
 
-    fn json(&self) -> Value {
-        let crit: serde_json::Map<String, Value> = CriticalMethod::ALL
-            .iter()
-            .map(|&m| {
-                let v = match self.critical(m) {
-                    Some((v, e, se, see)) => json!({
-                        "v0_c": v, "v0_c_err": finite(e),
-                        "specific_energy_c": se, "specific_energy_c_err": finite(see),
-                    }),
-                    None => Value::Null,
-                };
-                (m.name().to_string(), v)
-            })
-            .collect();
-        let values: serde_json::Map<String, Value> = self.point.values.iter().cloned().collect();
-        json!({
-            "model": values,
-            "dir": self.dir,
-            "radius": self.group.radius,
-            "theta": self.group.theta,
-            "runs": self.group.runs.len(),
-            "critical": crit,
-            "spread": self.spread(),
-            "tau_v0": self.tau().map(|t| t.v0),
-            "tau_ls": self.tau_ls().map(|(tau, err, n, bins)| json!({
-                "tau": tau, "tau_err": err, "n": n, "bins": bins,
-            })),
-            "tau_mle": self.tau_mle().map(|(tau, err, n_tail, m_min)| json!({
-                "tau": tau, "tau_err": err, "n_tail": n_tail, "m_min": m_min,
-            })),
-            "intermediate_fraction": self.fraction(),
-            "crack_picture": self.crack_picture(),
-        })
+    /// The row's entry in the summary's `fits.json`.
+    fn json(&self) -> PointJson {
+        PointJson {
+            model: self.point.values.iter().cloned().collect(),
+            dir: self.dir.clone(),
+            radius: self.group.radius,
+            theta: self.group.theta,
+            runs: self.group.runs.len(),
+            critical: CriticalMethod::ALL
+                .iter()
+                .map(|&m| {
+                    let c = self.critical(m).map(|(v, e, se, see)| CriticalJson {
+                        v0_c: v,
+                        v0_c_err: e,
+                        specific_energy_c: se,
+                        specific_energy_c_err: see,
+                    });
+                    (m.name(), c)
+                })
+                .collect(),
+            spread: self.spread(),
+            tau_v0: self.tau().map(|t| t.v0),
+            tau_ls: self.tau_ls().map(|(tau, tau_err, n, bins)| TauLsJson {
+                tau,
+                tau_err,
+                n,
+                bins,
+            }),
+            tau_mle: self
+                .tau_mle()
+                .map(|(tau, tau_err, n_tail, m_min)| TauMleJson {
+                    tau,
+                    tau_err,
+                    n_tail,
+                    m_min,
+                }),
+            intermediate_fraction: self.fraction(),
+            crack_picture: self.crack_picture(),
+        }
     }
 
     /// The sub-report's crack picture of the run nearest the primary v_c.
@@ -234,12 +244,73 @@ impl Row<'_> {
     }
 }
 
-fn finite(x: f64) -> Value {
-    if x.is_finite() {
-        json!(x)
-    } else {
-        Value::Null
-    }
+/// The summary's `fits.json` (non-finite numbers `null`, keys sorted).
+#[derive(Debug, Serialize)]
+struct SummaryJson {
+    /// The campaign.
+    campaign: String,
+    /// The swept model keys.
+    swept: Vec<String>,
+    /// One entry per model point and (R, theta).
+    points: Vec<PointJson>,
+    /// The folders of the model points without finished runs.
+    without_runs: Vec<String>,
+}
+
+/// A model point at one (R, theta) in the summary's `fits.json`.
+#[derive(Debug, Serialize)]
+struct PointJson {
+    /// The swept keys and their values.
+    model: serde_json::Map<String, Value>,
+    /// The sub-report's folder.
+    dir: String,
+    /// Disc radius R (cm).
+    radius: f64,
+    /// Impact angle (degrees).
+    theta: f64,
+    /// Runs of the (R, theta).
+    runs: usize,
+    /// The critical point by each criterion (`null`: not located).
+    critical: BTreeMap<&'static str, Option<CriticalJson>>,
+    /// (max - min) / mean of the three critical velocities.
+    spread: Option<f64>,
+    /// The grid velocity of tau (cm/s).
+    tau_v0: Option<f64>,
+    /// Least-squares tau there.
+    tau_ls: Option<TauLsJson>,
+    /// Maximum-likelihood tau there.
+    tau_mle: Option<TauMleJson>,
+    /// The mass fraction in fragments of 3 to 100 polygons there.
+    intermediate_fraction: Option<f64>,
+    /// The crack picture there, relative to the summary.
+    crack_picture: Option<String>,
+}
+
+/// One critical point (cm/s; erg/g).
+#[derive(Debug, Serialize)]
+struct CriticalJson {
+    v0_c: f64,
+    v0_c_err: f64,
+    specific_energy_c: f64,
+    specific_energy_c_err: f64,
+}
+
+/// Least-squares tau: the exponent, its error, fragments in the fit, bins.
+#[derive(Debug, Serialize)]
+struct TauLsJson {
+    tau: f64,
+    tau_err: f64,
+    n: usize,
+    bins: usize,
+}
+
+/// Maximum-likelihood tau: the exponent, its error, fragments in the tail, m_min (g).
+#[derive(Debug, Serialize)]
+struct TauMleJson {
+    tau: f64,
+    tau_err: f64,
+    n_tail: usize,
+    m_min: f64,
 }
 
 fn summary_table(swept: &[String], rows: &[Row]) -> Table {
@@ -387,12 +458,13 @@ pub fn write_model_report(
         }
     }
     if done.is_empty() {
+        let total = JobTotals::of(&read_grid(conn, name, None)?);
         return Err(ReportError::NoRuns {
             name: name.to_string(),
-            jobs: points.iter().map(|p| p.keys.len()).sum(),
-            pending: 0,
-            running: 0,
-            failed: 0,
+            jobs: total.jobs,
+            pending: total.pending,
+            running: total.running,
+            failed: total.failed,
         });
     }
     let rows: Vec<Row> = done
@@ -411,12 +483,13 @@ pub fn write_model_report(
     let table = summary_table(swept, &rows);
     write_file(&dir.join("model_points.csv"), &table.to_csv())?;
     total.tables += 1;
-    let json = json!({
-        "campaign": name,
-        "swept": swept,
-        "points": rows.iter().map(Row::json).collect::<Vec<_>>(),
-        "without_runs": skipped.iter().map(|p| point_dir(p)).collect::<Vec<_>>(),
-    });
+    let json = serde_json::to_value(SummaryJson {
+        campaign: name.to_string(),
+        swept: swept.to_vec(),
+        points: rows.iter().map(Row::json).collect(),
+        without_runs: skipped.iter().map(|p| point_dir(p)).collect(),
+    })
+    .expect("the summary serialises: plain numbers and strings");
     let pretty = serde_json::to_string_pretty(&json).unwrap_or_else(|_| json.to_string());
     write_file(&dir.join("fits.json"), &(pretty + "\n"))?;
 

@@ -4,7 +4,7 @@
 
 use std::fmt;
 
-use super::tables::fmt_num;
+use super::format::fmt_num;
 use crate::analysis::Missing;
 
 impl fmt::Display for Missing {

@@ -98,6 +98,34 @@ pub struct GridStatus {
     pub failed: usize,
 }
 
+/// The job counts of grid points, summed: of a campaign or of one model point.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct JobTotals {
+    /// Jobs.
+    pub jobs: usize,
+    /// Done jobs.
+    pub done: usize,
+    /// Pending jobs.
+    pub pending: usize,
+    /// Running jobs.
+    pub running: usize,
+    /// Failed jobs.
+    pub failed: usize,
+}
+
+impl JobTotals {
+    /// The sums over `grid`.
+    pub fn of(grid: &[GridStatus]) -> JobTotals {
+        grid.iter().fold(JobTotals::default(), |t, g| JobTotals {
+            jobs: t.jobs + g.jobs,
+            done: t.done + g.done,
+            pending: t.pending + g.pending,
+            running: t.running + g.running,
+            failed: t.failed + g.failed,
+        })
+    }
+}
+
 /// How many finished runs one code version and model version made.
 #[derive(Debug, Clone, PartialEq)]
 pub struct VersionCount {

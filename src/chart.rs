@@ -1,4 +1,5 @@
-//! Small reusable SVG plots for the reports: scatter and line series with vertical
+//! A small chart library: reusable SVG plots for the reports, apart from their
+//! content: scatter and line series with vertical
 //! error bars, several series with a legend, linear or logarithmic axes, vertical
 //! marker lines (e.g. v_c), axis labels with units and a title. Built on plotters'
 //! SVG backend without TrueType fonts: the backend writes text as native `<text>`
