@@ -46,13 +46,7 @@ fn strip(json: &str) -> Value {
 
 /// An error of `shatter ARGS`: one line, no panic.
 fn one_line_error(d: &Dir, args: &[&str]) -> String {
-    let out = d.run(args);
-    assert!(!out.status.success(), "{args:?} should fail");
-    let err = String::from_utf8_lossy(&out.stderr).to_string();
-    assert!(err.starts_with("error: "), "{err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
-    assert!(!err.contains("panicked"), "{err}");
-    err
+    util::error_line(&d.run(args), &format!("{args:?}"))
 }
 
 #[test]

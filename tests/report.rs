@@ -5,30 +5,14 @@
 //! unknown campaign must fail with one line.
 
 use std::path::Path;
-use std::process::{Command, Output};
 use std::time::Instant;
 
 use serde_json::Value;
 
-fn shatter(dir: &Path, args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_shatter"))
-        .args(args)
-        .current_dir(dir)
-        .env_remove("RUST_LOG")
-        .output()
-        .expect("run shatter")
-}
+#[path = "cli/util.rs"]
+mod util;
 
-fn ok(dir: &Path, args: &[&str]) -> String {
-    let out = shatter(dir, args);
-    assert!(
-        out.status.success(),
-        "shatter {args:?} failed: {}\n{}",
-        String::from_utf8_lossy(&out.stderr),
-        String::from_utf8_lossy(&out.stdout)
-    );
-    String::from_utf8_lossy(&out.stdout).into_owned()
-}
+use util::{ok_in as ok, run_in as shatter};
 
 /// Two radii, two angles, v0 = 200-1500 cm/s, 3 seeds: 84 jobs of well under a second.
 fn spec(name: &str) -> String {

@@ -1,11 +1,10 @@
 //! Integration tests of `shatter simulate`: the JSON contract, determinism, pictures,
 //! and one-line errors for user mistakes.
 
-use std::process::Command;
+#[path = "cli/util.rs"]
+mod util;
 
-fn shatter() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_shatter"))
-}
+use util::bin as shatter;
 
 fn run_json(args: &[&str]) -> serde_json::Value {
     let out = shatter()
@@ -128,12 +127,7 @@ fn human_summary_and_pictures() {
 
 fn error_of(args: &[&str]) -> String {
     let out = shatter().arg("simulate").args(args).output().unwrap();
-    assert!(!out.status.success(), "{args:?} should fail");
-    let err = String::from_utf8_lossy(&out.stderr).to_string();
-    assert!(err.starts_with("error: "), "{err}");
-    assert_eq!(err.trim_end().lines().count(), 1, "one line: {err}");
-    assert!(!err.contains("panicked"), "{err}");
-    err
+    util::error_line(&out, &format!("simulate {args:?}"))
 }
 
 #[test]

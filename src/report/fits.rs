@@ -615,12 +615,12 @@ mod tests {
     use crate::analysis::dataset::common_seeds;
     use crate::analysis::plate_timing::plate_timing;
     use crate::analysis::powerlaw::sample_power_law;
-    use serde_json::json;
     use crate::analysis::seeds::points_over;
     use crate::analysis::stats::Resampler;
     use crate::analysis::vn_collapse::{vn_collapse, vn_collapse_matched};
     use crate::analysis::{fit_all, CriticalMethod, FitOptions, PointStats, COLLAPSE_OBSERVABLES};
     use crate::store::campaign_results::testdb::{empty, insert, FakeRun};
+    use serde_json::json;
 
     /// Campaign `name` of the synthetic store, as the report loads it.
     fn load(conn: &rusqlite::Connection, name: &str, db: &str) -> CampaignData {
@@ -836,6 +836,75 @@ mod tests {
         }
     }
 
+    /// The shape of a JSON value: each number, string, bool or null by its kind; an
+    /// array of objects as one object with, per key, the kinds its entries have
+    /// (`number | null` where some are missing, `absent` where some lack the key);
+    /// other arrays by the kinds of their
+    /// elements.
+    fn shape(v: &Value) -> Value {
+        fn kind(v: &Value) -> &'static str {
+            match v {
+                Value::Null => "null",
+                Value::Bool(_) => "bool",
+                Value::Number(_) => "number",
+                Value::String(_) => "string",
+                Value::Array(_) => "array",
+                Value::Object(_) => "object",
+            }
+        }
+        fn union(kinds: &mut Vec<&'static str>, k: &'static str) {
+            if !kinds.contains(&k) {
+                kinds.push(k);
+                kinds.sort_unstable();
+            }
+        }
+        match v {
+            Value::Object(m) => {
+                Value::Object(m.iter().map(|(k, v)| (k.clone(), shape(v))).collect())
+            }
+            Value::Array(a) if !a.is_empty() && a.iter().all(Value::is_object) => {
+                let mut keys: std::collections::BTreeMap<String, Vec<&'static str>> =
+                    std::collections::BTreeMap::new();
+                for e in a {
+                    for k in e.as_object().unwrap().keys() {
+                        keys.entry(k.clone()).or_default();
+                    }
+                }
+                for e in a {
+                    for (k, kinds) in keys.iter_mut() {
+                        union(kinds, e.get(k).map_or("absent", kind));
+                    }
+                }
+                let one: serde_json::Map<String, Value> = keys
+                    .into_iter()
+                    .map(|(k, kinds)| (k, Value::from(kinds.join(" | "))))
+                    .collect();
+                Value::Array(vec![Value::Object(one)])
+            }
+            Value::Array(a) => {
+                let mut kinds = Vec::new();
+                for e in a {
+                    union(&mut kinds, kind(e));
+                }
+                Value::Array(kinds.into_iter().map(Value::from).collect())
+            }
+            other => Value::from(kind(other)),
+        }
+    }
+
+    /// The keys of `fits.json` and the kinds of their values, for a campaign with a
+    /// critical point, tau, the velocity collapse (R = 10 cm) and one without (R = 20
+    /// cm): a renamed, dropped or retyped field shows as a snapshot diff.
+    #[test]
+    fn fits_json_has_its_documented_shape() {
+        let conn = empty();
+        insert(&conn, "syn", &synthetic(), &[]);
+        let data = load(&conn, "syn", "mem");
+        let fits = fit_all(&data, &quick());
+        let json = shape(&to_json("syn", &data, &fits));
+        insta::assert_snapshot!(serde_json::to_string_pretty(&json).unwrap());
+    }
+
     /// A run of the collapse campaign at normal speed `vn` (cm/s): every observable a
     /// function of v_n only, m_max and m_2nd with a seed offset of +-1 g (se 0.01 in
     /// units of m_tot = 100 g over two seeds), d shifted by `d_offset`.
@@ -1014,6 +1083,11 @@ mod tests {
         // In fits.json and the table, with the seeds.
         let fits = fit_all(&data, &quick());
         let json = to_json("m", &data, &fits);
+        let collapse = serde_json::json!({
+            "vn_collapse": shape(&json["vn_collapse"]),
+            "vn_collapse_matched": shape(&json["vn_collapse_matched"]),
+        });
+        insta::assert_snapshot!(serde_json::to_string_pretty(&collapse).unwrap());
         let e = &json["vn_collapse_matched"][0];
         assert_eq!(e["seeds"], json!([1]));
         assert_eq!(e["radius"], 5.0);

@@ -6,6 +6,7 @@ mod concurrency;
 mod determinism;
 mod export;
 mod extend;
+mod messages;
 mod query;
 mod resume;
 mod robustness;

@@ -1,5 +1,7 @@
-//! Helpers: run the binary in a temp dir, write specs, read the database. Shared
-//! with `tests/slurm.rs`, which uses only some of them.
+//! The one helper module of the integration tests: run the binary in a temp dir,
+//! check its one-line errors, write specs, read the database. `tests/cli/` uses it as
+//! `crate::util`; `tests/report.rs`, `replay.rs`, `frames.rs`, `simulate.rs` and
+//! `slurm.rs` include it with `#[path = "cli/util.rs"]`, each using some of it.
 #![allow(dead_code)]
 
 use std::path::{Path, PathBuf};
@@ -12,6 +14,38 @@ pub fn bin() -> Command {
     let mut c = Command::new(env!("CARGO_BIN_EXE_shatter"));
     c.env_remove("RUST_LOG");
     c
+}
+
+/// Runs `shatter ARGS` in `dir`.
+pub fn run_in(dir: &Path, args: &[&str]) -> Output {
+    bin()
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("run shatter")
+}
+
+/// Runs `shatter ARGS` in `dir`, asserts success and returns the standard output.
+pub fn ok_in(dir: &Path, args: &[&str]) -> String {
+    let out = run_in(dir, args);
+    assert!(
+        out.status.success(),
+        "shatter {args:?} failed: {}\n{}",
+        String::from_utf8_lossy(&out.stderr),
+        String::from_utf8_lossy(&out.stdout)
+    );
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+/// The standard error of a command that must have failed (`what` names it) with one
+/// `error: ` line and no panic.
+pub fn error_line(out: &Output, what: &str) -> String {
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "{what} should fail");
+    assert!(err.starts_with("error: "), "{what}: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{what}: one line: {err}");
+    assert!(!err.contains("panicked"), "{what}: {err}");
+    err
 }
 
 /// A temporary working directory with a spec and a database path.
@@ -39,23 +73,12 @@ impl Dir {
 
     /// Runs `shatter ARGS` in this directory.
     pub fn run(&self, args: &[&str]) -> Output {
-        bin()
-            .args(args)
-            .current_dir(self.tmp.path())
-            .output()
-            .expect("run shatter")
+        run_in(self.tmp.path(), args)
     }
 
     /// Runs `shatter ARGS` and asserts success.
     pub fn ok(&self, args: &[&str]) -> String {
-        let out = self.run(args);
-        assert!(
-            out.status.success(),
-            "shatter {args:?} failed: {}\n{}",
-            String::from_utf8_lossy(&out.stderr),
-            String::from_utf8_lossy(&out.stdout)
-        );
-        String::from_utf8_lossy(&out.stdout).into_owned()
+        ok_in(self.tmp.path(), args)
     }
 }
 
