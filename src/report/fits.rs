@@ -604,11 +604,6 @@ impl FitsJson {
     }
 }
 
-/// `fits.json` of campaign `name` as a JSON value.
-pub fn to_json(name: &str, data: &CampaignData, fits: &Fits) -> Value {
-    FitsJson::new(name, data, fits).to_value()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -621,6 +616,11 @@ mod tests {
     use crate::analysis::{fit_all, CriticalMethod, FitOptions, PointStats, COLLAPSE_OBSERVABLES};
     use crate::store::campaign_results::testdb::{empty, insert, FakeRun};
     use serde_json::json;
+
+    /// `fits.json` of campaign `name` as a JSON value.
+    fn to_json(name: &str, data: &CampaignData, fits: &Fits) -> Value {
+        FitsJson::new(name, data, fits).to_value()
+    }
 
     /// Campaign `name` of the synthetic store, as the report loads it.
     fn load(conn: &rusqlite::Connection, name: &str, db: &str) -> CampaignData {

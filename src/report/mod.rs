@@ -9,19 +9,19 @@
 //! model parameters, point by point; [`vtk`] writes the frames of one run for ParaView
 //! and OVITO.
 
-pub mod build;
-pub mod distributions;
-pub mod error;
-pub mod figures;
-pub mod fits;
-pub mod format;
-pub mod markdown;
-pub mod model_points;
+pub(crate) mod build;
+pub(crate) mod distributions;
+pub(crate) mod error;
+pub(crate) mod figures;
+pub(crate) mod fits;
+pub(crate) mod format;
+pub(crate) mod markdown;
+pub(crate) mod model_points;
 pub mod pictures;
-pub mod reasons;
-pub mod tables;
+pub(crate) mod reasons;
+pub(crate) mod tables;
 pub mod vtk;
-pub mod write;
+pub(crate) mod write;
 
 pub use crate::analysis::FitOptions;
 pub use build::ReportSummary;
