@@ -155,16 +155,37 @@ pub(crate) fn check_output_file(path: &Path, what: &str) -> anyhow::Result<()> {
     })
 }
 
-/// Creates the output folder `dir` (named by option `what`) if needed and checks that
-/// it can be written, before any work.
+/// Checks, before any work, that the output folder `dir` (named by option `what`)
+/// can be made and written: it is a writable folder, or the nearest folder above it
+/// that exists is writable. Creates nothing.
 pub(crate) fn prepare_output_dir(dir: &Path, what: &str) -> anyhow::Result<()> {
     if dir.exists() && !dir.is_dir() {
         anyhow::bail!("{what} {}: exists and is not a folder", dir.display());
     }
-    std::fs::create_dir_all(dir)
-        .map_err(|e| anyhow::anyhow!("{what} {}: cannot create the folder: {e}", dir.display()))?;
-    probe_write(dir)
-        .map_err(|e| anyhow::anyhow!("{what} {}: cannot write in it: {e}", dir.display()))
+    let mut above = dir;
+    while !above.exists() {
+        match above.parent() {
+            Some(p) if !p.as_os_str().is_empty() => above = p,
+            _ => {
+                above = Path::new(".");
+                break;
+            }
+        }
+    }
+    if !above.is_dir() {
+        anyhow::bail!(
+            "{what} {}: cannot create the folder: {} is not a folder",
+            dir.display(),
+            above.display()
+        );
+    }
+    probe_write(above).map_err(|e| {
+        anyhow::anyhow!(
+            "{what} {}: cannot write in {}: {e}",
+            dir.display(),
+            above.display()
+        )
+    })
 }
 
 /// Creates and removes a small file in `dir`.

@@ -5,6 +5,7 @@
 //! ([`export`]). The schema is the SQL interface users query (`migrations/`,
 //! docs/ARCHITECTURE.md "Store").
 
+pub mod campaign_results;
 pub mod dashboard;
 pub mod db;
 pub mod export;
