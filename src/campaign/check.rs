@@ -4,7 +4,7 @@
 
 use serde_json::{Map, Value};
 
-use super::spec::{SpecError, MAX_AXIS_VALUES};
+use super::spec_error::{SpecError, MAX_AXIS_VALUES};
 
 /// Context for the checks: the file name, for the messages.
 pub(crate) struct Ctx<'a> {

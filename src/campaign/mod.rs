@@ -1,5 +1,6 @@
 //! Campaigns: a spec file (TOML, or JSON by extension) is parsed and validated
-//! ([`spec`], with the value grammar in `check`), expanded into fully resolved jobs
+//! ([`spec`], with the value grammar in `check` and the errors and limits in
+//! `spec_error`), expanded into fully resolved jobs
 //! ([`expand`]), each identified by a stable key ([`key`]); [`partition`] splits the
 //! jobs into shards by key; [`order`] sets the order of dispatch.
 
@@ -9,6 +10,7 @@ pub mod key;
 pub mod order;
 pub mod partition;
 pub mod spec;
+mod spec_error;
 
 pub use expand::{load, Campaign, Job};
 pub use key::job_key;
