@@ -4,8 +4,7 @@
 //! Data flows one way: [`campaign`] expands a spec into jobs; [`runner`] runs them on a
 //! worker pool with the [`sim`] simulator and hands results to [`store`] (SQLite);
 //! [`analysis`] reads the store; [`report`] writes tables, fits and plots; [`verify`]
-//! compares stored jobs with reruns; [`serve`] shows the store in a browser, read-only;
-//! [`cli`] is the only module that talks to the user.
+//! compares stored jobs with reruns; [`cli`] is the only module that talks to the user.
 
 pub mod analysis;
 pub mod campaign;
