@@ -182,3 +182,24 @@ fn a_closed_stdout_pipe_ends_quietly() {
     assert!(!err.contains("panicked"), "{err}");
     assert!(!err.contains("Broken pipe"), "{err}");
 }
+
+/// `--threads N` changes no bit of the output (but the two timings).
+#[test]
+fn threads_change_no_bit_of_the_output() {
+    let strip = |mut v: serde_json::Value| {
+        let m = v.as_object_mut().unwrap();
+        m.remove("wall_seconds");
+        m.remove("polygon_steps_per_second");
+        v
+    };
+    let args = [
+        "--radius", "5", "--v0", "900", "--theta", "70", "--seed", "4",
+    ];
+    let one = strip(run_json(&args));
+    assert!(one["n_broken"].as_u64().unwrap() > 0, "a run that breaks");
+    for n in ["2", "3"] {
+        let mut a = args.to_vec();
+        a.extend(["--threads", n]);
+        assert!(one == strip(run_json(&a)), "--threads {n}");
+    }
+}

@@ -1,5 +1,6 @@
-//! Must show 7: the same campaign run with `--jobs 1` and `--jobs 2` into two
-//! databases gives identical observables (bit for bit) for every job key.
+//! Must show 7: the same campaign run with `--jobs 1`, `--jobs 2` and
+//! `--threads-per-job 3` into three databases gives the same job keys and identical
+//! observables (bit for bit) for every key.
 
 use crate::util::{db, dump, Dir};
 
@@ -12,6 +13,17 @@ fn thread_count_does_not_change_results() {
     );
     d.ok(&["run", "d.toml", "--db", "one.sqlite", "--jobs", "1"]);
     d.ok(&["run", "d.toml", "--db", "two.sqlite", "--jobs", "2"]);
+    // Each job split over 3 threads: the same keys, the same results.
+    d.ok(&[
+        "run",
+        "d.toml",
+        "--db",
+        "split.sqlite",
+        "--jobs",
+        "1",
+        "--threads-per-job",
+        "3",
+    ]);
     let observables = "n_polygons, n_beams, n_broken, damage_ratio, n_fragments, m_total, m_max, m_2nd, \
         moment_1, moment_2, m_avg, e0, e_kinetic_final, e_broken, plate_force_max, t_plate_force_max, \
         t_contact, steps, dt, t_end, stop_reason";
@@ -23,10 +35,12 @@ fn thread_count_does_not_change_results() {
         "SELECT key, params_json, radius, v0, theta, seed, vn FROM jobs ORDER BY key".to_string(),
     ];
     let (one, two) = (db(&d.path("one.sqlite")), db(&d.path("two.sqlite")));
+    let split = db(&d.path("split.sqlite"));
     for q in &queries {
         let (a, b) = (dump(&one, q), dump(&two, q));
         assert!(!a.is_empty(), "{q}");
         assert_eq!(a, b, "{q}");
+        assert_eq!(a, dump(&split, q), "--threads-per-job 3: {q}");
     }
     assert_eq!(dump(&one, "SELECT count(*) FROM runs"), vec!["8"]);
     // Some of these runs break: the comparison covers fragments and breaks.
