@@ -9,8 +9,14 @@ use crate::sim::{Params, MODEL_VERSION};
 
 /// The canonical JSON text that a job key hashes.
 pub fn canonical_json(params: &Params) -> String {
+    canonical_json_of_version(params, MODEL_VERSION)
+}
+
+/// The canonical JSON text of `params` run by model version `version` (the key of a
+/// job stored by an older binary).
+pub fn canonical_json_of_version(params: &Params, version: u32) -> String {
     let mut top = Map::new();
-    top.insert("model_version".into(), Value::from(MODEL_VERSION));
+    top.insert("model_version".into(), Value::from(version));
     top.insert("params".into(), Value::Object(params.to_json()));
     // serde_json's Map is a BTreeMap here (no `preserve_order`): keys come out sorted.
     Value::Object(top).to_string()
@@ -93,6 +99,13 @@ impl KeyTemplate {
             .to_hex()
             .to_string()
     }
+}
+
+/// The key of the job that runs `params` with model version `version`.
+pub fn job_key_of_version(params: &Params, version: u32) -> String {
+    blake3::hash(canonical_json_of_version(params, version).as_bytes())
+        .to_hex()
+        .to_string()
 }
 
 /// The key of the job that runs `params` with this binary's model version.

@@ -136,7 +136,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         name,
     };
     plan.check_paths()?;
-    super::prepare_output_dir(&plan.out, "--out")?;
+    std::fs::create_dir_all(&plan.out)
+        .with_context(|| format!("--out {}: creating the folder", plan.out.display()))?;
     let me = std::env::current_exe()
         .and_then(|p| p.canonicalize())
         .context("finding this shatter binary")?;

@@ -18,11 +18,13 @@
 //!   `pending`), so a shard whose process was killed contributes exactly its finished
 //!   jobs.
 //!
-//! Campaigns and their job lists are unioned. Merging the same shard again changes
-//! nothing.
+//! Campaigns and their job lists are unioned, except that a campaign's jobs stay of
+//! one model version: jobs of an older binary's model merge under their own keys, but
+//! are not linked to a campaign that the target holds with jobs of another version.
+//! Merging the same shard again changes nothing.
 //!
-//! A shard is refused, before anything is written, when it has another schema version
-//! or jobs of another model version; when it is damaged (`PRAGMA quick_check` fails,
+//! A shard is refused, before anything is written, when it has another schema
+//! version; when it is damaged (`PRAGMA quick_check` fails,
 //! a job's parameter columns or key disagree with its `params_json`, or a run's
 //! `fragments`, `breaks` or `series` rows are not as many as the run itself says); or
 //! when a job done on both sides has different results (observables, fragments,
@@ -37,8 +39,8 @@ use rusqlite::{params, Connection, OptionalExtension, Transaction};
 use thiserror::Error;
 
 use super::db::{open_ro, read_immutable, Store, StoreError, SCHEMA_VERSION};
-use crate::campaign::job_key;
-use crate::sim::{Params, MODEL_VERSION};
+use crate::campaign::job_key_of_version;
+use crate::sim::Params;
 
 /// The schema name under which a shard is attached.
 const SHARD: &str = "shard";
@@ -81,18 +83,6 @@ pub enum MergeError {
         found: usize,
         /// This binary's schema version.
         expected: usize,
-    },
-    /// The shard holds jobs of another model version.
-    #[error("{path}: {count} job(s) of model version {found}, this binary's is {expected}; results of different models are never mixed")]
-    Model {
-        /// The shard.
-        path: String,
-        /// The first other model version found.
-        found: i64,
-        /// How many jobs have it.
-        count: i64,
-        /// This binary's [`MODEL_VERSION`].
-        expected: u32,
     },
     /// A campaign name used in the shard and the target with different models.
     #[error(
@@ -300,30 +290,10 @@ fn check_contents(conn: &Connection, s: &str, name: &str) -> Result<(), MergeErr
     if integrity != "ok" {
         return Err(damaged(format!("integrity check: {integrity}")));
     }
-    let other_model: Option<(i64, i64)> = conn
-        .query_row(
-            &format!(
-                "SELECT model_version, count(*) FROM {s}.jobs WHERE model_version != ?1
-                 GROUP BY model_version ORDER BY model_version LIMIT 1"
-            ),
-            [MODEL_VERSION],
-            |r| Ok((r.get(0)?, r.get(1)?)),
-        )
-        .optional()
-        .map_err(sql)?;
-    if let Some((found, count)) = other_model {
-        return Err(MergeError::Model {
-            path: name.to_string(),
-            found,
-            count,
-            expected: MODEL_VERSION,
-        });
-    }
-
     // Every job: its columns and key follow from its parameters.
     let mut stmt = conn
         .prepare(&format!(
-            "SELECT key, radius, v0, theta, seed, vn, params_json FROM {s}.jobs ORDER BY key"
+            "SELECT key, radius, v0, theta, seed, vn, params_json, model_version FROM {s}.jobs ORDER BY key"
         ))
         .map_err(sql)?;
     let mut rows = stmt.query([]).map_err(sql)?;
@@ -353,7 +323,11 @@ fn check_contents(conn: &Connection, s: &str, name: &str) -> Result<(), MergeErr
                 )));
             }
         }
-        let want = job_key(&p);
+        // Jobs of another model version (an older binary's) keep their own keys.
+        let version: i64 = r.get(7).map_err(sql)?;
+        let want = u32::try_from(version)
+            .map(|v| job_key_of_version(&p, v))
+            .unwrap_or_default();
         if want != key {
             return Err(damaged(format!(
                 "job {key}: its params_json hashes to another key ({want})"
@@ -755,15 +729,31 @@ fn merge_in(tx: &Transaction, name: &str, target: &str) -> Result<ShardMerge, Me
         .map_err(write)?;
     }
 
-    // Campaign membership: the union.
+    // Campaign membership: the union, but a campaign's jobs stay of one model
+    // version: a shard's links to jobs of another version than the target's links of
+    // the same campaign are left out (an old export merged into a campaign that was
+    // run again by a newer binary), so that no report mixes two models.
     let c = columns(tx, "campaign_jobs").map_err(sql)?;
+    let from: Vec<String> = c.split(", ").map(|x| format!("s.{x}")).collect();
+    tx.execute_batch(
+        "CREATE TEMP TABLE merge_versions AS
+             SELECT DISTINCT t.campaign, tj.model_version FROM main.campaign_jobs t
+             JOIN main.jobs tj ON tj.key = t.key",
+    )
+    .map_err(write)?;
     tx.execute(
         &format!(
-            "INSERT OR IGNORE INTO main.campaign_jobs ({c}) SELECT {c} FROM {SHARD}.campaign_jobs"
+            "INSERT OR IGNORE INTO main.campaign_jobs ({c}) SELECT {} FROM {SHARD}.campaign_jobs s
+             JOIN {SHARD}.jobs sj ON sj.key = s.key
+             WHERE NOT EXISTS (SELECT 1 FROM temp.merge_versions v
+                 WHERE v.campaign = s.campaign AND v.model_version != sj.model_version)",
+            from.join(", ")
         ),
         [],
     )
     .map_err(write)?;
+    tx.execute_batch("DROP TABLE temp.merge_versions;")
+        .map_err(write)?;
     tx.execute_batch("DROP TABLE temp.merge_new; DROP TABLE temp.merge_common;")
         .map_err(write)?;
 

@@ -473,13 +473,10 @@ fn other_schema_or_model_version_is_refused_and_nothing_written() {
         )
         .unwrap();
     drop(s);
+    // A model version that does not make the job's key is damage.
     let e = target.merge_shard(&other).unwrap_err().to_string();
     assert!(e.starts_with(&other.display().to_string()), "{e}");
-    assert!(e.contains("2 job(s) of model version 99"), "{e}");
-    assert!(
-        e.contains(&format!("this binary's is {MODEL_VERSION}")),
-        "{e}"
-    );
+    assert!(e.contains("hashes to another key"), "{e}");
 
     assert_eq!(
         digest(target.conn()),
@@ -526,4 +523,87 @@ fn campaign_conflict_missing_file_and_self_merge_are_refused() {
 fn uri_escapes_what_sqlite_would_parse() {
     let uri = shard_uri(Path::new("/a b/x%y?z#w.sqlite"));
     assert_eq!(uri, "file:/a b/x%25y%3fz%23w.sqlite?mode=rw");
+}
+
+/// Rewrites every job of the store at `path` as if an older binary of model version
+/// `v` had made it: its `model_version` and its key (and the rows that refer to it).
+fn as_model_version(path: &Path, v: u32) {
+    let conn = Connection::open(path).unwrap();
+    conn.execute_batch("PRAGMA foreign_keys = OFF").unwrap();
+    let jobs: Vec<(String, String)> = {
+        let mut stmt = conn.prepare("SELECT key, params_json FROM jobs").unwrap();
+        let rows = stmt.query_map([], |r| Ok((r.get(0)?, r.get(1)?))).unwrap();
+        rows.map(Result::unwrap).collect()
+    };
+    for (key, json) in jobs {
+        let p: Params = serde_json::from_str(&json).unwrap();
+        let old = crate::campaign::job_key_of_version(&p, v);
+        for sql in [
+            "UPDATE jobs SET key = ?2, model_version = ?3 WHERE key = ?1",
+            "UPDATE runs SET key = ?2, model_version = ?3 WHERE key = ?1",
+        ] {
+            conn.execute(sql, rusqlite::params![key, old, v]).unwrap();
+        }
+        conn.execute(
+            "UPDATE campaign_jobs SET key = ?2 WHERE key = ?1",
+            rusqlite::params![key, old],
+        )
+        .unwrap();
+    }
+}
+
+/// Results of an older model version (a committed export made before a model bump)
+/// merge under their own keys; a campaign that the target already holds with jobs of
+/// this binary's version does not get the old jobs linked, so no report mixes them.
+#[test]
+fn jobs_of_an_older_model_merge_but_do_not_join_a_newer_campaign() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = campaign(SPEC);
+    let old = dir.path().join("old.sqlite");
+    drop(shard_db(&old, &c, 0, 0));
+    let older = crate::sim::MODEL_VERSION - 1;
+    as_model_version(&old, older);
+    Store::check_shard(&old).unwrap();
+
+    // Into an empty store: everything, linked as it was.
+    let mut fresh = Store::open(&dir.path().join("fresh.sqlite")).unwrap();
+    fresh.merge_shard(&old).unwrap();
+    let linked_old: i64 = fresh
+        .conn()
+        .query_row(
+            "SELECT count(*) FROM campaign_jobs c JOIN jobs j USING (key) WHERE j.model_version = ?1",
+            [older],
+            |r| r.get(0),
+        )
+        .unwrap();
+    assert_eq!(linked_old, c.jobs.len() as i64);
+    let runs: i64 = fresh
+        .conn()
+        .query_row("SELECT count(*) FROM runs", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(runs, c.jobs.len() as i64);
+
+    // Into a store where the campaign is registered by this binary: the old runs
+    // arrive, the links stay of one version.
+    let mut now = Store::open(&dir.path().join("now.sqlite")).unwrap();
+    now.register(&c).unwrap();
+    now.merge_shard(&old).unwrap();
+    let versions: Vec<i64> = {
+        let mut stmt = now
+            .conn()
+            .prepare("SELECT DISTINCT j.model_version FROM campaign_jobs c JOIN jobs j USING (key)")
+            .unwrap();
+        let rows = stmt.query_map([], |r| r.get(0)).unwrap();
+        rows.map(Result::unwrap).collect()
+    };
+    assert_eq!(versions, [i64::from(crate::sim::MODEL_VERSION)]);
+    let old_runs: i64 = now
+        .conn()
+        .query_row(
+            "SELECT count(*) FROM runs WHERE model_version = ?1",
+            [older],
+            |r| r.get(0),
+        )
+        .unwrap();
+    assert_eq!(old_runs, c.jobs.len() as i64);
 }
