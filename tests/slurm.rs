@@ -230,9 +230,15 @@ fn real_slurm_array_and_merge_match_a_local_run() {
     let array = id_after(&printed, "array job");
     let merge = id_after(&printed, "merge job");
     let script = std::fs::read_to_string(out.join("array.sbatch")).unwrap();
+    // The tasks run a copy of the binary in --out (the same bytes).
+    let copy = out.join("shatter");
     assert!(
-        script.contains(&format!("exec '{}' run ", env!("CARGO_BIN_EXE_shatter"))),
+        script.contains(&format!("exec '{}' run ", copy.display())),
         "{script}"
+    );
+    assert_eq!(
+        std::fs::read(&copy).unwrap(),
+        std::fs::read(env!("CARGO_BIN_EXE_shatter")).unwrap()
     );
 
     // Meanwhile, the same campaign locally.
