@@ -206,7 +206,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     if let (Some(path), Some(disc)) = (&args.picture, &disc) {
-        let svg = pictures::reassembled(disc, &result.polygon_fragment, &result.breaks);
+        let svg = pictures::reassembled(disc, &result.polygon_fragment, &result.breaks, &params);
         std::fs::write(path, svg).with_context(|| format!("writing {}", path.display()))?;
     }
     if let (Some(dir), Some(disc)) = (&args.picture_dir, &disc) {

@@ -110,7 +110,21 @@ pub fn mass_figures(set: &mut FigureSet, data: &CampaignData, fits: &Fits) -> Re
                     SeriesStyle::Line,
                 ));
             }
-            caption.push_str(" Lines: the tau fits at the velocity nearest v_c.");
+            // Say which fit lines are drawn, and why one is not.
+            match (&t.ls, &t.mle) {
+                (Ok(_), Ok(_)) => caption.push_str(
+                    " Lines: the tau fits (LS and MLE) at the velocity nearest v_c.",
+                ),
+                (Ok(_), Err(e)) => caption.push_str(&format!(
+                    " Line: the LS tau fit at the velocity nearest v_c; no MLE line ({e})."
+                )),
+                (Err(e), Ok(_)) => caption.push_str(&format!(
+                    " Line: the MLE tau fit at the velocity nearest v_c; no LS line ({e})."
+                )),
+                (Err(e1), Err(e2)) => caption.push_str(&format!(
+                    " No fit lines: at the velocity nearest v_c neither tau fit is possible (LS: {e1}; MLE: {e2})."
+                )),
+            }
         } else {
             caption.push_str(" No tau fit: no critical point for this (R, theta).");
         }

@@ -621,7 +621,7 @@ fn crack_svg(n_polygons: i64, detail: Option<&JobDetail>) -> std::result::Result
     }
     let masses: Vec<f64> = disc.polygons.iter().map(|p| p.mass).collect();
     let labels = label_fragments(&masses, &disc.beams, &broken);
-    Ok(pictures::reassembled(&disc, &labels, &d.breaks))
+    Ok(pictures::reassembled(&disc, &labels, &d.breaks, &params))
 }
 
 #[cfg(test)]
@@ -670,7 +670,7 @@ mod tests {
         let n = disc.polygons.len() as i64;
         let svg = crack_svg(n, Some(&good)).unwrap();
         assert!(
-            svg.contains("<svg") && svg.contains("1 broken beams"),
+            svg.contains("<svg") && svg.contains("1 broken beam, N_f = "),
             "{svg}"
         );
         let e = crack_svg(n + 1, Some(&good)).unwrap_err();

@@ -5,6 +5,11 @@
 
 /// Formats a number for reading: 4 significant digits, scientific notation outside
 /// [1e-3, 1e5).
+/// `n` with the singular or the plural noun: "1 run", "2 runs".
+pub fn count(n: usize, one: &str, many: &str) -> String {
+    format!("{n} {}", if n == 1 { one } else { many })
+}
+
 pub fn fmt_num(x: f64) -> String {
     if !x.is_finite() {
         return format!("{x}");

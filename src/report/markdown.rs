@@ -7,7 +7,7 @@ use std::fmt::Write;
 
 use super::figures::{theta_label, Figure, MissingFigure, Section};
 use super::fits::Note;
-use super::format::fmt_num;
+use super::format::{count, fmt_num};
 use super::tables::{points_table, Table};
 use crate::analysis::{CampaignData, Fits};
 use crate::store::campaign_results::JobTotals;
@@ -184,10 +184,10 @@ fn what_ran(w: &mut String, p: &ReportParts) {
     for v in &d.versions {
         let _ = writeln!(
             w,
-            "  - code version `{}`, model version {}: {} runs",
+            "  - code version `{}`, model version {}: {}",
             v.code_version.as_deref().unwrap_or("(not recorded)"),
             v.model_version,
-            v.runs
+            count(v.runs, "run", "runs")
         );
     }
     let _ = writeln!(w, "- {}", verification_line(p.db, &d.info.name));
@@ -253,10 +253,10 @@ fn critical_points(w: &mut String, p: &ReportParts) {
     for g in &p.fits.groups {
         let which = match &g.primary {
             Ok(c) => format!(
-                "`{}`, v0_c = {} cm/s, from {} runs",
+                "`{}`, v0_c = {} cm/s, from {}",
                 c.method.name(),
                 fmt_num(c.v0_c),
-                c.runs
+                count(c.runs, "run", "runs")
             ),
             Err(e) => format!("none ({e})"),
         };
@@ -342,7 +342,13 @@ fn figures(w: &mut String, p: &ReportParts) {
         let _ = writeln!(w, "### {}\n", section_title(s));
         for f in p.figures.iter().filter(|f| f.section == s) {
             let _ = writeln!(w, "![{}]({})\n", f.title, f.file);
-            let _ = writeln!(w, "*{}* {} ({} runs.)\n", f.title, f.caption, f.runs);
+            let _ = writeln!(
+                w,
+                "*{}* {} ({}.)\n",
+                f.title,
+                f.caption,
+                count(f.runs, "run", "runs")
+            );
         }
     }
 }
@@ -364,7 +370,7 @@ fn seed_averages(w: &mut String, p: &ReportParts) {
             .collect();
         let title = format!("R = {} cm, {}", g.radius, theta_label(g.theta));
         let t = points_table("points", &title, &pts);
-        let _ = writeln!(w, "### {title} ({} runs)\n", g.runs.len());
+        let _ = writeln!(w, "### {title} ({})\n", count(g.runs.len(), "run", "runs"));
         let _ = writeln!(w, "{}", t.to_markdown());
     }
 }

@@ -7,7 +7,8 @@
 
 use std::fmt::Write;
 
-use crate::sim::{label_fragments, Break, Disc, Snapshot, Vec2};
+use super::format::count;
+use crate::sim::{label_fragments, Break, Disc, Params, Snapshot, Vec2};
 
 /// Fill colour of fragment `label` (0 = the largest: light grey).
 fn colour(label: u32) -> String {
@@ -87,20 +88,48 @@ fn caption(out: &mut String, x: f64, y: f64, text: &str) {
     );
 }
 
+/// The longest of 1, 2, 5 x 10^k cm that is at most `max` cm.
+fn scale_length(max: f64) -> f64 {
+    let mut best = 0.1;
+    for k in -1..4 {
+        for m in [1.0, 2.0, 5.0] {
+            let l = m * 10f64.powi(k);
+            if l <= max {
+                best = l;
+            }
+        }
+    }
+    best
+}
+
 /// The disc reassembled: polygons at their initial places filled by fragment
-/// (`labels` per polygon, 0 = largest), cracks (broken beams) drawn as black edges.
-pub fn reassembled(disc: &Disc, labels: &[u32], breaks: &[Break]) -> String {
+/// (`labels` per polygon, 0 = largest), cracks (broken beams) drawn as black edges,
+/// the plate under the disc, an arrow for the impact direction, a scale bar, and a
+/// caption with the impact (`p`: R, v0, theta, seed) and its outcome.
+pub fn reassembled(disc: &Disc, labels: &[u32], breaks: &[Break], p: &Params) -> String {
     let r = disc.radius;
     let c = disc.center;
-    let pad = Vec2::new(0.05 * r, 0.05 * r);
+    let pad = Vec2::new(0.08 * r, 0.08 * r);
     let f = Frame::new(c - Vec2::new(r, r) - pad, c + Vec2::new(r, r) + pad, 600.0);
     let mut out = String::new();
-    header(&mut out, 600.0, f.height + 20.0, "disc reassembled");
+    header(&mut out, 600.0, f.height + 40.0, "disc reassembled");
     let placed: Vec<Vec<Vec2>> = disc
         .polygons
         .iter()
         .map(|p| p.local.iter().map(|v| v + p.center).collect())
         .collect();
+    // The plate, just under the lowest point of the disc.
+    let lowest = placed
+        .iter()
+        .flatten()
+        .map(|v| v.y)
+        .fold(f64::INFINITY, f64::min);
+    let (_, y_plate) = f.map(Vec2::new(c.x, lowest));
+    let _ = writeln!(
+        out,
+        r##"<rect class="plate" x="0" y="{:.1}" width="600" height="6" fill="#555"/>"##,
+        y_plate + 1.0
+    );
     let label = |i: usize| labels.get(i).copied().unwrap_or(0);
     polygons(&mut out, &f, &placed, label);
     let mut d = String::new();
@@ -115,12 +144,51 @@ pub fn reassembled(disc: &Disc, labels: &[u32], breaks: &[Break]) -> String {
             r#"<path class="cracks" fill="none" stroke="black" stroke-width="1.5" d="{d}"/>"#
         );
     }
-    let nf = labels.iter().copied().max().map_or(0, |m| m + 1);
+    // The impact direction, (cos theta, -sin theta), in the top left corner.
+    let (sn, cs) = p.theta.to_radians().sin_cos();
+    let (ax, ay) = (40.0, 40.0);
+    let (bx, by) = (ax + 30.0 * cs, ay + 30.0 * sn);
+    let (hx, hy) = (-cs, -sn);
+    let _ = writeln!(
+        out,
+        r##"<g class="impact" stroke="#c00" stroke-width="2" fill="#c00"><line x1="{:.1}" y1="{:.1}" x2="{bx:.1}" y2="{by:.1}"/><path d="M{bx:.1} {by:.1}L{:.1} {:.1}L{:.1} {:.1}Z"/></g>"##,
+        ax - 30.0 * cs,
+        ay - 30.0 * sn,
+        bx + 8.0 * (hx * 0.94 - hy * 0.34),
+        by + 8.0 * (hy * 0.94 + hx * 0.34),
+        bx + 8.0 * (hx * 0.94 + hy * 0.34),
+        by + 8.0 * (hy * 0.94 - hx * 0.34),
+    );
+    // A scale bar in the caption area.
+    let l = scale_length(r / 2.0);
+    let lpx = l * f.scale;
+    let y_bar = f.height + 30.0;
+    let _ = writeln!(
+        out,
+        r#"<g class="scale"><line x1="{:.1}" y1="{y_bar:.1}" x2="590" y2="{y_bar:.1}" stroke="black" stroke-width="2"/><text x="{:.1}" y="{:.1}" font-family="sans-serif" font-size="12" text-anchor="middle">{l} cm</text></g>"#,
+        590.0 - lpx,
+        590.0 - lpx / 2.0,
+        y_bar - 5.0
+    );
+    let nf = labels.iter().copied().max().map_or(0, |m| m as usize + 1);
     caption(
         &mut out,
         5.0,
         f.height + 15.0,
-        &format!("R = {r} cm: {} broken beams, {nf} fragments", breaks.len()),
+        &format!(
+            "R = {r} cm, v0 = {} cm/s, theta = {}\u{b0}, seed {}",
+            p.v0, p.theta, p.seed
+        ),
+    );
+    caption(
+        &mut out,
+        5.0,
+        f.height + 32.0,
+        &format!(
+            "{}, N_f = {}",
+            count(breaks.len(), "broken beam", "broken beams"),
+            count(nf, "fragment", "fragments")
+        ),
     );
     out.push_str("</svg>\n");
     out
@@ -169,7 +237,11 @@ pub fn snapshot(disc: &Disc, s: &Snapshot) -> String {
         &mut out,
         5.0,
         f.height + 15.0,
-        &format!("t = {:.5} s: {} broken beams", s.t, s.broken.len()),
+        &format!(
+            "t = {:.5} s: {}",
+            s.t,
+            count(s.broken.len(), "broken beam", "broken beams")
+        ),
     );
     out.push_str("</svg>\n");
     out
@@ -178,7 +250,6 @@ pub fn snapshot(disc: &Disc, s: &Snapshot) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::sim::Params;
 
     fn disc() -> Disc {
         let p = Params {
@@ -201,7 +272,16 @@ mod tests {
             })
             .collect();
         let labels = vec![0; d.polygons.len()];
-        let svg = reassembled(&d, &labels, &breaks);
+        let svg = reassembled(&d, &labels, &breaks, &Params::default());
+        for want in [
+            "R = 4 cm, v0 = 250 cm/s, theta = 90\u{b0}, seed 1",
+            "5 broken beams, N_f = 1 fragment",
+            "class=\"plate\"",
+            "class=\"impact\"",
+            ">2 cm</text>",
+        ] {
+            assert!(svg.contains(want), "{want}");
+        }
         assert!(svg.starts_with("<svg") && svg.ends_with("</svg>\n"));
         assert_eq!(svg.matches("<g ").count(), svg.matches("</g>").count());
         // One fragment: one polygon path, with a closed subpath per polygon.
@@ -229,7 +309,9 @@ mod tests {
         // Two fragments: two paths.
         let mut two = labels.clone();
         two[0] = 1;
-        assert_eq!(reassembled(&d, &two, &[]).matches("<path fill=").count(), 2);
+        let svg2 = reassembled(&d, &two, &[], &Params::default());
+        assert_eq!(svg2.matches("<path fill=").count(), 2);
+        assert!(svg2.contains("0 broken beams, N_f = 2 fragments"), "{svg2}");
     }
 
     #[test]

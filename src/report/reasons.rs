@@ -4,7 +4,7 @@
 
 use std::fmt;
 
-use super::format::fmt_num;
+use super::format::{count, fmt_num};
 use crate::analysis::Missing;
 
 impl fmt::Display for Missing {
@@ -20,12 +20,17 @@ impl fmt::Display for Missing {
                 floor,
             } => write!(
                 f,
-                "{error} ({fragments} fragments pooled from {runs} runs, {above_floor} of at \
-                 least 3 polygon masses = {} g)",
+                "{error} ({} pooled from {}, {above_floor} of at least 3 polygon masses = {} g)",
+                count(*fragments, "fragment", "fragments"),
+                count(*runs, "run", "runs"),
                 fmt_num(*floor)
             ),
             Missing::NoSeries { runs } => {
-                write!(f, "none of the {runs} runs has a stored time series")
+                if *runs == 1 {
+                    write!(f, "the one run has no stored time series")
+                } else {
+                    write!(f, "none of the {runs} runs has a stored time series")
+                }
             }
             Missing::NoContact { series } => write!(
                 f,

@@ -250,7 +250,7 @@ pub fn crack_picture(params: &Params, n_polygons: i64, breaks: &[Break]) -> Resu
     }
     let masses: Vec<f64> = disc.polygons.iter().map(|p| p.mass).collect();
     let labels = label_fragments(&masses, &disc.beams, &broken);
-    Ok(reassembled(&disc, &labels, breaks))
+    Ok(reassembled(&disc, &labels, breaks, params))
 }
 
 #[cfg(test)]
@@ -351,7 +351,7 @@ mod tests {
         }];
         let svg = crack_picture(&p, n, &breaks).unwrap();
         assert!(
-            svg.starts_with("<svg") && svg.contains("1 broken beams"),
+            svg.starts_with("<svg") && svg.contains("1 broken beam, N_f = "),
             "{svg}"
         );
         assert!(crack_picture(&p, n + 1, &breaks)

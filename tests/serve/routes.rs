@@ -289,7 +289,7 @@ fn a_run_page_shows_the_stored_run() {
     assert!(samples > 0);
     let svg = server.get(&format!("/run/{key}/crack.svg")).text();
     assert!(
-        svg.contains(&format!("R = 3 cm: {n_broken} broken beams")),
+        svg.contains("R = 3 cm, v0 = ") && svg.contains(&format!("{n_broken} broken beam")),
         "{svg}"
     );
     // A job without results: its parameters and status, no picture.
