@@ -68,6 +68,8 @@ pub enum SeriesStyle {
     Line,
     /// A line and markers.
     LineAndMarkers,
+    /// A dashed line through the points in the given order.
+    DashedLine,
 }
 
 /// One data point, with an optional symmetric error on y (same unit as y).
@@ -222,18 +224,37 @@ const PALETTE: [RGBColor; 7] = [
     RGBColor(0, 0, 0),
 ];
 
-/// A tick label: at most 4 significant digits without trailing zeros, scientific
-/// notation outside [1e-3, 1e5).
-fn tick(v: f64) -> String {
+/// Whether the ticks of an axis over `r` are written in scientific notation: when
+/// its largest value is 10^5 or more, or below 10^-3. One notation for the whole
+/// axis, so that 50000 and 1e5 never stand side by side.
+fn scientific_axis(r: std::ops::Range<f64>) -> bool {
+    let m = r.start.abs().max(r.end.abs());
+    m >= 1e5 || (m > 0.0 && m < 1e-3)
+}
+
+/// A tick label: at most 4 significant digits without trailing zeros; with
+/// `scientific`, as m×10ⁿ (5×10⁴, 3.5×10⁹).
+fn tick(v: f64, scientific: bool) -> String {
     if v == 0.0 || !v.is_finite() {
         return format!("{v}");
     }
     let mag = v.abs().log10().floor() as i32;
-    if !(-3..5).contains(&mag) {
+    if scientific {
         let m = v / 10f64.powi(mag);
         let m = format!("{m:.2}");
         let m = m.trim_end_matches('0').trim_end_matches('.');
-        return format!("{m}e{mag}");
+        let exp: String = mag
+            .to_string()
+            .chars()
+            .map(|c| match c {
+                '-' => '\u{207b}',
+                d => [
+                    '\u{2070}', '\u{b9}', '\u{b2}', '\u{b3}', '\u{2074}', '\u{2075}', '\u{2076}',
+                    '\u{2077}', '\u{2078}', '\u{2079}',
+                ][d.to_digit(10).unwrap_or(0) as usize],
+            })
+            .collect();
+        return format!("{m}\u{d7}10{exp}");
     }
     let decimals = (3 - mag).max(0) as usize;
     let s = format!("{v:.decimals$}");
@@ -275,7 +296,10 @@ impl Plot {
 impl SeriesStyle {
     /// Whether a line joins the points.
     fn has_line(self) -> bool {
-        matches!(self, SeriesStyle::Line | SeriesStyle::LineAndMarkers)
+        matches!(
+            self,
+            SeriesStyle::Line | SeriesStyle::LineAndMarkers | SeriesStyle::DashedLine
+        )
     }
 
     /// Whether markers are drawn at the points.
@@ -541,6 +565,10 @@ where
         let r = chart.y_range();
         (r.start, r.end)
     };
+    let (x_sci, y_sci) = (
+        scientific_axis(chart.x_range()),
+        scientific_axis(chart.y_range()),
+    );
     // Where the series and marker lines go, and the marker labels' offsets from the
     // tops of their lines.
     let mut drawn = Drawn::default();
@@ -646,8 +674,8 @@ where
         .axis_desc_style(("sans-serif", 15))
         .x_labels(10)
         .y_labels(8)
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
+        .x_label_formatter(&|v| tick(*v, x_sci))
+        .y_label_formatter(&|v| tick(*v, y_sci))
         .light_line_style(WHITE.mix(0.0))
         .bold_line_style(BLACK.mix(0.08))
         .draw()
@@ -673,7 +701,11 @@ where
         let (line, markers) = (s.style.has_line(), s.style.has_markers());
         let shape = i / PALETTE.len() % 3;
         let xy = || pts.iter().map(|p| (p.x, p.y));
-        if line {
+        if s.style == SeriesStyle::DashedLine {
+            chart
+                .draw_series(DashedLineSeries::new(xy(), 6, 4, color.stroke_width(2)))
+                .map_err(|e| err(&e))?;
+        } else if line {
             chart
                 .draw_series(LineSeries::new(xy(), color.stroke_width(2)))
                 .map_err(|e| err(&e))?;
@@ -1068,13 +1100,41 @@ mod tests {
     }
 
     #[test]
+    fn a_dashed_line_is_drawn_in_dashes() {
+        let svg = |style| {
+            let plot = Plot::new("d", "x", "y").series(Series::new(
+                "fit",
+                vec![PlotPoint::new(0.0, 0.0), PlotPoint::new(10.0, 10.0)],
+                style,
+            ));
+            render_svg(&plot).unwrap()
+        };
+        let pieces = |s: &str| s.matches("<polyline").count() + s.matches("<line").count();
+        let (solid, dashed) = (svg(SeriesStyle::Line), svg(SeriesStyle::DashedLine));
+        assert!(
+            pieces(&dashed) > pieces(&solid) + 10,
+            "{} vs {}",
+            pieces(&dashed),
+            pieces(&solid)
+        );
+    }
+
+    #[test]
     fn tick_labels_are_short() {
-        assert_eq!(tick(2.0e9), "2e9");
-        assert_eq!(tick(1.25e-5), "1.25e-5");
-        assert_eq!(tick(200.0), "200");
-        assert_eq!(tick(0.25), "0.25");
-        assert_eq!(tick(1500.0), "1500");
-        assert_eq!(tick(0.0), "0");
+        assert_eq!(tick(2.0e9, true), "2\u{d7}10\u{2079}");
+        assert_eq!(tick(3.5e9, true), "3.5\u{d7}10\u{2079}");
+        assert_eq!(tick(5e4, true), "5\u{d7}10\u{2074}");
+        assert_eq!(tick(1.25e-5, true), "1.25\u{d7}10\u{207b}\u{2075}");
+        assert_eq!(tick(200.0, false), "200");
+        assert_eq!(tick(0.25, false), "0.25");
+        assert_eq!(tick(1500.0, false), "1500");
+        assert_eq!(tick(50000.0, false), "50000");
+        assert_eq!(tick(0.0, true), "0");
+        // One notation per axis: 50000 and 1e5 on one axis are both scientific.
+        assert!(scientific_axis(0.0..1.2e5));
+        assert!(!scientific_axis(0.0..9.9e4));
+        assert!(scientific_axis(1e-5..5e-4));
+        assert!(!scientific_axis(-2.0..3.0));
     }
 
     #[test]

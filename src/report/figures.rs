@@ -306,21 +306,35 @@ pub fn observable_figures(set: &mut FigureSet, data: &CampaignData, fits: &Fits)
                     }
                 };
                 let th = theta_label(g.theta);
-                plot = plot.series(
-                    Series::new(
-                        th.clone(),
-                        est_points(&pts, |p| p.vn, y),
-                        SeriesStyle::Markers,
-                    )
-                    .colour(j),
-                );
+                let data_pts = est_points(&pts, |p| p.vn, y);
+                // The fits are drawn only within the data's own range of y (a
+                // straight line below v_c would otherwise run to N_f < 0).
+                let (y_lo, y_hi) =
+                    data_pts
+                        .iter()
+                        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), p| {
+                            let e = p.y_err.unwrap_or(0.0);
+                            (lo.min(p.y - e), hi.max(p.y + e))
+                        });
+                plot =
+                    plot.series(Series::new(th.clone(), data_pts, SeriesStyle::Markers).colour(j));
                 if let Ok(f) = pick(g) {
                     let vn: Vec<f64> = pts.iter().map(|p| p.vn).collect();
-                    for s in fit_curves(f, &vn) {
-                        plot = plot.series(
-                            Series::new(format!("fit {} v_c, {th}", s.0), s.1, SeriesStyle::Line)
-                                .colour(j),
-                        );
+                    for (side, curve) in fit_curves(f, &vn) {
+                        let clipped: Vec<PlotPoint> = curve
+                            .into_iter()
+                            .filter(|p| p.y >= y_lo && p.y <= y_hi)
+                            .collect();
+                        // Above v_c a solid line, below it a dashed one.
+                        let (label, style) = if side == "above" {
+                            (format!("fit above v_c, {th}"), SeriesStyle::Line)
+                        } else {
+                            (
+                                format!("fit below v_c (dashed), {th}"),
+                                SeriesStyle::DashedLine,
+                            )
+                        };
+                        plot = plot.series(Series::new(label, clipped, style).colour(j));
                     }
                 }
             }
@@ -328,8 +342,9 @@ pub fn observable_figures(set: &mut FigureSet, data: &CampaignData, fits: &Fits)
                 Section::Counts,
                 format!("{stem}_R{}.svg", tag(radius)),
                 mark(plot, true),
-                "Means over seeds with standard errors; lines: a ln(v_n/v_c) + c above the \
-                 critical point, a straight line below it (fits over the individual runs)."
+                "Means over seeds with standard errors; solid lines: a ln(v_n/v_c) + c above \
+                 the critical point, dashed: a straight line below it (fits over the \
+                 individual runs), each drawn within the range of the data."
                     .into(),
                 runs,
             )?;
@@ -490,7 +505,7 @@ pub fn series_figures(
         let mut force = Plot::new(
             format!("Plate force, {name}"),
             "t (ms)",
-            "plate force (dyn per cm of thickness)",
+            "plate force (dyn)",
         );
         let mut energy = Plot::new(format!("Kinetic energy, {name}"), "t (ms)", "E_k / E0");
         for c in picks {
@@ -516,7 +531,9 @@ pub fn series_figures(
         }
         let stem = format!("R{}_theta{}", tag(g.radius), tag(g.theta));
         let caption = "Stored time series (seed as in the legend's run: the lowest) of the \
-                       runs at the lowest v0, nearest the critical point and at the highest v0."
+                       runs at the lowest v0, nearest the critical point and at the highest v0. \
+                       Forces in dyn, for the disc's thickness of 1 cm, as everywhere in the \
+                       report."
             .to_string();
         set.plot(
             Section::TimeSeries,

@@ -419,7 +419,7 @@ async function runPage(key) {
     return;
   }
   box.replaceChildren(
-    plot({ title: "Plate force", xlabel: "t (s)", ylabel: "F (dyn per cm of thickness)",
+    plot({ title: "Plate force", xlabel: "t (s)", ylabel: "F (dyn)",
       series: [{ label: "plate force", points: pts("plate_force") }],
       markers: r.run ? [{ x: r.run.t_plate_force_max, label: "peak", colour: "#d62728" }] : [] }),
     plot({ title: "Kinetic energy", xlabel: "t (s)", ylabel: "E_kin (erg)",
