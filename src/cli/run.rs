@@ -215,12 +215,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         String::new()
     };
     println!(
-        "{} done, {} failed{} in {:.1} s with {} thread(s); simulation {:.1} s, store {:.3} s writing + {:.3} s claiming{overhead}",
+        "{} done, {} failed{} in {:.1} s with {} thread(s){}; simulation {:.1} s, store {:.3} s writing + {:.3} s claiming{overhead}",
         s.done,
         s.failed,
         if s.lost > 0 { format!(", {} lost to another process", s.lost) } else { String::new() },
         s.wall_seconds,
         cfg.threads,
+        if per_job > 1 { format!(" x {per_job} per job") } else { String::new() },
         s.sim_seconds,
         s.write_seconds,
         s.claim_seconds,

@@ -230,8 +230,13 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             r.n_polygons, r.n_beams, r.n_broken, r.damage_ratio
         );
         println!(
-            "{} fragments; m_max/m_tot = {:.4}, m_2nd/m_tot = {:.4}, M2/M1 = {:.4} g",
+            "{} {}; m_max/m_tot = {:.4}, m_2nd/m_tot = {:.4}, M2/M1 = {:.4} g",
             r.n_fragments,
+            if r.n_fragments == 1 {
+                "fragment"
+            } else {
+                "fragments"
+            },
             r.m_max / r.m_total,
             r.m_2nd / r.m_total,
             r.m_avg

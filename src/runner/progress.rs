@@ -101,9 +101,14 @@ impl Observer for Progress {
             } => {
                 if self.bar.is_none() {
                     self.line(format!(
-                        "[{n}/{total}] done {} {}: {n_fragments} fragments in {seconds:.2} s",
+                        "[{n}/{total}] done {} {}: {n_fragments} {} in {seconds:.2} s",
                         &key[..12.min(key.len())],
-                        point(params)
+                        point(params),
+                        if *n_fragments == 1 {
+                            "fragment"
+                        } else {
+                            "fragments"
+                        }
                     ));
                 }
             }
