@@ -16,7 +16,7 @@ use super::format::fmt_short;
 use super::pictures;
 use crate::analysis::{CampaignData, Fits, GroupFits, LogLinearFit, PointStats, SideFit, Stat};
 use crate::chart::{write_svg, AxisScale, Plot, PlotError, PlotPoint, Series, SeriesStyle};
-use crate::sim::{label_fragments, Disc, Params};
+use crate::sim::Params;
 use crate::store::campaign_results::JobDetail;
 
 /// Where a figure belongs in the report.
@@ -614,36 +614,13 @@ fn crack_svg(n_polygons: i64, detail: Option<&JobDetail>) -> std::result::Result
     let d = detail.ok_or("the job's parameters are not in the database")?;
     let params: Params = serde_json::from_str(&d.params_json)
         .map_err(|e| format!("stored parameters do not parse: {e}"))?;
-    let disc = Disc::build(&params).map_err(|e| format!("rebuilding the disc: {e}"))?;
-    if disc.polygons.len() as i64 != n_polygons {
-        return Err(format!(
-            "the rebuilt disc has {} polygons, the stored run {n_polygons} (made by another \
-             lattice code)",
-            disc.polygons.len()
-        ));
-    }
-    let mut broken = vec![false; disc.beams.len()];
-    for b in &d.breaks {
-        let ok = disc
-            .beams
-            .get(b.beam as usize)
-            .is_some_and(|beam| beam.i == b.i && beam.j == b.j);
-        if !ok {
-            return Err(format!(
-                "stored broken beam {} ({}-{}) is not a beam of the rebuilt disc",
-                b.beam, b.i, b.j
-            ));
-        }
-        broken[b.beam as usize] = true;
-    }
-    let masses: Vec<f64> = disc.polygons.iter().map(|p| p.mass).collect();
-    let labels = label_fragments(&masses, &disc.beams, &broken);
-    Ok(pictures::reassembled(&disc, &labels, &d.breaks, &params))
+    pictures::stored_run(&params, n_polygons, &d.breaks)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim::Disc;
 
     #[test]
     fn replay_notes_name_the_key_and_the_database() {

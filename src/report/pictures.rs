@@ -194,6 +194,39 @@ pub fn reassembled(disc: &Disc, labels: &[u32], breaks: &[Break], p: &Params) ->
     out
 }
 
+/// The crack picture (SVG) of a stored run: its disc rebuilt from `params`, every
+/// polygon at its initial place coloured by the fragment it ends in, the `breaks`
+/// drawn black. Refused (with the reason) where the rebuilt disc is not the stored
+/// one: another polygon count than `n_polygons`, or a broken beam that is not a beam
+/// of the disc.
+pub fn stored_run(params: &Params, n_polygons: i64, breaks: &[Break]) -> Result<String, String> {
+    let disc = Disc::build(params).map_err(|e| format!("rebuilding the disc: {e}"))?;
+    if disc.polygons.len() as i64 != n_polygons {
+        return Err(format!(
+            "the rebuilt disc has {} polygons, the stored run {n_polygons} (made by another \
+             lattice code)",
+            disc.polygons.len()
+        ));
+    }
+    let mut broken = vec![false; disc.beams.len()];
+    for b in breaks {
+        let ok = disc
+            .beams
+            .get(b.beam as usize)
+            .is_some_and(|beam| beam.i == b.i && beam.j == b.j);
+        if !ok {
+            return Err(format!(
+                "stored broken beam {} ({}-{}) is not a beam of the rebuilt disc",
+                b.beam, b.i, b.j
+            ));
+        }
+        broken[b.beam as usize] = true;
+    }
+    let masses: Vec<f64> = disc.polygons.iter().map(|p| p.mass).collect();
+    let labels = label_fragments(&masses, &disc.beams, &broken);
+    Ok(reassembled(&disc, &labels, breaks, params))
+}
+
 /// The deformed disc at the time of a snapshot, polygons coloured by the fragments
 /// they belonged to then, with the plate drawn at y = 0.
 pub fn snapshot(disc: &Disc, s: &Snapshot) -> String {

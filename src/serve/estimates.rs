@@ -8,8 +8,7 @@
 
 use crate::analysis::powerlaw::{log_histogram, pool_without_largest};
 use crate::analysis::{critical_point, CriticalMethod, CriticalRun, LocateOptions, Summary};
-use crate::report::pictures::reassembled;
-use crate::sim::{label_fragments, Break, Disc, Params};
+use crate::sim::{Break, Params};
 use crate::store::dashboard::RunPoint;
 
 /// Bootstrap replicates of each critical-point estimate on the page (the report's
@@ -226,36 +225,13 @@ pub fn group_estimates<'a>(
 /// one: another polygon count than `n_polygons`, or a broken beam that is not a beam
 /// of the disc.
 pub fn crack_picture(params: &Params, n_polygons: i64, breaks: &[Break]) -> Result<String, String> {
-    let disc = Disc::build(params).map_err(|e| format!("rebuilding the disc: {e}"))?;
-    if disc.polygons.len() as i64 != n_polygons {
-        return Err(format!(
-            "the rebuilt disc has {} polygons, the stored run {n_polygons} (made by another \
-             lattice code)",
-            disc.polygons.len()
-        ));
-    }
-    let mut broken = vec![false; disc.beams.len()];
-    for b in breaks {
-        let ok = disc
-            .beams
-            .get(b.beam as usize)
-            .is_some_and(|beam| beam.i == b.i && beam.j == b.j);
-        if !ok {
-            return Err(format!(
-                "stored broken beam {} ({}-{}) is not a beam of the rebuilt disc",
-                b.beam, b.i, b.j
-            ));
-        }
-        broken[b.beam as usize] = true;
-    }
-    let masses: Vec<f64> = disc.polygons.iter().map(|p| p.mass).collect();
-    let labels = label_fragments(&masses, &disc.beams, &broken);
-    Ok(reassembled(&disc, &labels, breaks, params))
+    crate::report::pictures::stored_run(params, n_polygons, breaks)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::sim::Disc;
 
     fn run(key: &str, theta: f64, v0: f64, seed: i64, m_2nd: f64) -> RunPoint {
         RunPoint {
