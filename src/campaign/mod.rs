@@ -14,6 +14,6 @@ mod spec_error;
 
 pub use expand::{load, Campaign, Job};
 pub use key::{job_key, job_key_of_version};
-pub use order::{dispatch_indices, dispatch_order, first_seeds};
+pub use order::{dispatch_indices, dispatch_order};
 pub use partition::{balanced_shards, job_cost, Shard, ShardParseError};
 pub use spec::{ModelAxis, Spec, SpecError, Sweep, Velocity};

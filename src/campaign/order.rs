@@ -74,15 +74,6 @@ pub fn dispatch_indices(jobs: &[Job], seeds: &[u64], n_seeds: usize) -> Vec<usiz
     order
 }
 
-/// The jobs of the first `n` seeds of `seeds` (all of them when `n` covers the list).
-pub fn first_seeds(jobs: &[Job], seeds: &[u64], n: usize) -> Vec<Job> {
-    let rank = SeedRank::new(seeds);
-    jobs.iter()
-        .filter(|j| rank.of(j.params.seed) < n)
-        .cloned()
-        .collect()
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -132,10 +123,10 @@ mod tests {
     fn first_seeds_keeps_whole_seeds() {
         let c = campaign();
         let seeds = &c.spec.sweep.seeds;
-        let one = first_seeds(&c.jobs, seeds, 1);
+        let one = dispatch_indices(&c.jobs, seeds, 1);
         assert_eq!(one.len(), c.jobs.len() / 2);
-        assert!(one.iter().all(|j| j.params.seed == 7));
-        assert_eq!(first_seeds(&c.jobs, seeds, 2).len(), c.jobs.len());
-        assert_eq!(first_seeds(&c.jobs, seeds, 9).len(), c.jobs.len());
+        assert!(one.iter().all(|&i| c.jobs[i].params.seed == 7));
+        assert_eq!(dispatch_indices(&c.jobs, seeds, 2).len(), c.jobs.len());
+        assert_eq!(dispatch_indices(&c.jobs, seeds, 9).len(), c.jobs.len());
     }
 }
