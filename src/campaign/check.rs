@@ -1,10 +1,10 @@
-//! The checks behind spec parsing: typed getters that name the key in their errors,
-//! the list and range grammar of sweep axes (`[..]`, `{from, to, step}`,
-//! `{log = [a, b, n]}`), and the rounding that keeps range values (and job keys) clean.
-
-use serde_json::{Map, Value};
+//! The checks behind spec parsing, on the typed view of `spec_file.rs`: what makes a
+//! list, a range (`{from, to, step}`) or a log range (`{log = [a, b, n]}`) of a sweep
+//! axis valid, its values, and the rounding that keeps range values (and job keys)
+//! clean. Every error is one line naming the file and the key.
 
 use super::spec_error::{SpecError, MAX_AXIS_VALUES};
+use super::spec_file::{Axis, AxisTable, Log};
 
 /// Context for the checks: the file name, for the messages.
 pub(crate) struct Ctx<'a> {
@@ -22,77 +22,37 @@ impl Ctx<'_> {
     }
 }
 
-/// A short description of a JSON value's type, for messages.
-pub(crate) fn kind(v: &Value) -> String {
-    match v {
-        Value::Null => "nothing".into(),
-        Value::Bool(b) => format!("the boolean {b}"),
-        Value::Number(n) => format!("the number {n}"),
-        Value::String(s) => format!("the string {s:?}"),
-        Value::Array(_) => "a list".into(),
-        Value::Object(_) => "a table".into(),
-    }
-}
-
-/// Refuses any key of `m` (at dotted `path`) not in `allowed`.
-pub(crate) fn check_keys(
+/// Refuses the first of `unknown` (keys of the table at dotted `path`), naming the
+/// keys `allowed` there.
+pub(crate) fn no_unknown_keys<'a>(
     ctx: &Ctx,
     path: &str,
-    m: &Map<String, Value>,
+    mut unknown: impl Iterator<Item = &'a String>,
     allowed: &[&str],
 ) -> Result<(), SpecError> {
-    for k in m.keys() {
-        if !allowed.contains(&k.as_str()) {
+    match unknown.next() {
+        None => Ok(()),
+        Some(k) => {
             let key = if path.is_empty() {
                 k.clone()
             } else {
                 format!("{path}.{k}")
             };
-            return Err(ctx.err(
+            Err(ctx.err(
                 key,
                 format!("unknown key (expected one of: {})", allowed.join(", ")),
-            ));
+            ))
         }
     }
-    Ok(())
-}
-
-/// An integer in 1..=max.
-pub(crate) fn positive_int(ctx: &Ctx, key: &str, v: &Value, max: u64) -> Result<u64, SpecError> {
-    match v.as_u64() {
-        Some(n) if (1..=max).contains(&n) => Ok(n),
-        _ => Err(ctx.err(
-            key,
-            format!("expected an integer in 1..={max}, got {}", kind(v)),
-        )),
-    }
-}
-
-/// A finite number (integer or float).
-pub(crate) fn number(ctx: &Ctx, key: &str, v: &Value) -> Result<f64, SpecError> {
-    v.as_f64()
-        .filter(|x| x.is_finite())
-        .ok_or_else(|| ctx.err(key, format!("expected a number, got {}", kind(v))))
 }
 
 /// A non-empty list of distinct numbers.
-pub(crate) fn number_list(ctx: &Ctx, key: &str, v: &Value) -> Result<Vec<f64>, SpecError> {
-    let a = v.as_array().ok_or_else(|| {
-        ctx.err(
-            key,
-            format!("expected a list of numbers (e.g. [10.0]), got {}", kind(v)),
-        )
-    })?;
-    if a.is_empty() {
+pub(crate) fn number_list(ctx: &Ctx, key: &str, xs: Vec<f64>) -> Result<Vec<f64>, SpecError> {
+    if xs.is_empty() {
         return Err(ctx.err(key, "empty list"));
     }
-    let out = a
-        .iter()
-        .enumerate()
-        .map(|(i, x)| number(ctx, &format!("{key}[{i}]"), x))
-        .collect::<Result<Vec<_>, _>>()?;
-    no_duplicates(ctx, key, &out)?;
-    Ok(out)
+    no_duplicates(ctx, key, &xs)?;
+    Ok(xs)
 }
 
 /// Refuses a value listed twice, naming the value whose second listing comes first.
@@ -127,9 +87,9 @@ pub(crate) fn tidy(x: f64) -> f64 {
     format!("{x:.9e}").parse().unwrap_or(x)
 }
 
-/// A velocity axis: a list, `{from, to, step}` or `{log = [a, b, n]}`; all values > 0.
-pub(crate) fn velocity_axis(ctx: &Ctx, key: &str, v: &Value) -> Result<Vec<f64>, SpecError> {
-    let values = number_axis(ctx, key, v)?;
+/// The values of a velocity axis (all > 0).
+pub(crate) fn velocity_axis(ctx: &Ctx, key: &str, axis: Axis) -> Result<Vec<f64>, SpecError> {
+    let values = number_axis(ctx, key, axis)?;
     for &x in &values {
         if x <= 0.0 {
             return Err(ctx.err(key, format!("must be positive, got {x}")));
@@ -138,54 +98,41 @@ pub(crate) fn velocity_axis(ctx: &Ctx, key: &str, v: &Value) -> Result<Vec<f64>,
     Ok(values)
 }
 
-/// A numeric axis: a list, `{from, to, step}` or `{log = [a, b, n]}` (whose first
-/// value must be positive); distinct finite values.
-pub(crate) fn number_axis(ctx: &Ctx, key: &str, v: &Value) -> Result<Vec<f64>, SpecError> {
-    Ok(match v {
-        Value::Array(_) => number_list(ctx, key, v)?,
-        Value::Object(m) if m.contains_key("log") => {
-            check_keys(ctx, key, m, &["log"]).map_err(|_| {
-                ctx.err(
+/// The values of a numeric axis: a list, `{from, to, step}` or `{log = [a, b, n]}`
+/// (whose first value must be positive); distinct finite values.
+pub(crate) fn number_axis(ctx: &Ctx, key: &str, axis: Axis) -> Result<Vec<f64>, SpecError> {
+    match axis {
+        Axis::List(xs) => number_list(ctx, key, xs),
+        Axis::Table(AxisTable {
+            from,
+            to,
+            step,
+            log: Some(log),
+            unknown,
+        }) => {
+            if from.is_some() || to.is_some() || step.is_some() || !unknown.is_empty() {
+                return Err(ctx.err(
                     key,
                     "use either {from, to, step} or {log = [a, b, n]}, not both",
-                )
-            })?;
-            let k = format!("{key}.log");
-            let a = m["log"]
-                .as_array()
-                .filter(|a| a.len() == 3)
-                .ok_or_else(|| {
-                    ctx.err(
-                        &k,
-                        format!("expected [first, last, count], got {}", kind(&m["log"])),
-                    )
-                })?;
-            let lo = number(ctx, &format!("{k}[0]"), &a[0])?;
-            let hi = number(ctx, &format!("{k}[1]"), &a[1])?;
-            let n = positive_int(ctx, &format!("{k}[2]"), &a[2], MAX_AXIS_VALUES as u64)?;
-            if lo <= 0.0 {
-                return Err(ctx.err(&k, format!("the first value must be positive, got {lo}")));
+                ));
             }
-            if hi < lo {
-                return Err(ctx.err(&k, format!("inverted range: last {hi} is below first {lo}")));
-            }
-            if n < 2 || hi == lo {
-                return Err(ctx.err(&k, "needs first < last and a count of at least 2"));
-            }
-            let r = (hi / lo).ln();
-            (0..n)
-                .map(|i| tidy(lo * (r * i as f64 / (n - 1) as f64).exp()))
-                .collect()
+            log_range(ctx, &format!("{key}.log"), log)
         }
-        Value::Object(m) => {
-            check_keys(ctx, key, m, &["from", "to", "step"])?;
-            let field = |f: &str| {
-                let k = format!("{key}.{f}");
-                m.get(f)
-                    .ok_or_else(|| ctx.err(&k, "missing (a range is {from, to, step})"))
-                    .and_then(|x| number(ctx, &k, x))
+        Axis::Table(t) => {
+            no_unknown_keys(ctx, key, t.unknown.keys(), &["from", "to", "step"])?;
+            let field = |f: &str, x: Option<super::spec_file::Number>| {
+                x.map(|x| x.0).ok_or_else(|| {
+                    ctx.err(
+                        format!("{key}.{f}"),
+                        "missing (a range is {from, to, step})",
+                    )
+                })
             };
-            let (from, to, step) = (field("from")?, field("to")?, field("step")?);
+            let (from, to, step) = (
+                field("from", t.from)?,
+                field("to", t.to)?,
+                field("step", t.step)?,
+            );
             if step <= 0.0 {
                 return Err(ctx.err(
                     format!("{key}.step"),
@@ -205,18 +152,34 @@ pub(crate) fn number_axis(ctx: &Ctx, key: &str, v: &Value) -> Result<Vec<f64>, S
                     format!("makes {n} values, more than {MAX_AXIS_VALUES}"),
                 ));
             }
-            (0..n as usize)
+            Ok((0..n as usize)
                 .map(|i| tidy(from + step * i as f64))
-                .collect()
+                .collect())
         }
-        _ => {
-            return Err(ctx.err(
-                key,
-                format!(
-                    "expected a list, {{from, to, step}} or {{log = [a, b, n]}}, got {}",
-                    kind(v)
-                ),
-            ))
-        }
-    })
+    }
+}
+
+/// The values of `{log = [first, last, count]}` (`key` names the `log` list).
+fn log_range(ctx: &Ctx, key: &str, log: Log) -> Result<Vec<f64>, SpecError> {
+    let Log {
+        first: lo,
+        last: hi,
+        count: n,
+    } = log;
+    if lo <= 0.0 {
+        return Err(ctx.err(key, format!("the first value must be positive, got {lo}")));
+    }
+    if hi < lo {
+        return Err(ctx.err(
+            key,
+            format!("inverted range: last {hi} is below first {lo}"),
+        ));
+    }
+    if n < 2 || hi == lo {
+        return Err(ctx.err(key, "needs first < last and a count of at least 2"));
+    }
+    let r = (hi / lo).ln();
+    Ok((0..n)
+        .map(|i| tidy(lo * (r * i as f64 / (n - 1) as f64).exp()))
+        .collect())
 }

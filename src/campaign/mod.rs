@@ -1,6 +1,6 @@
 //! Campaigns: a spec file (TOML, or JSON by extension) is parsed and validated
-//! ([`spec`], with the value grammar in `check` and the errors and limits in
-//! `spec_error`), expanded into fully resolved jobs
+//! ([`spec`]: serde reads the file into the typed view of `spec_file`, `check` holds
+//! the value grammar of the axes, `spec_error` the errors and limits), expanded into fully resolved jobs
 //! ([`expand`]), each identified by a stable key ([`key`]); [`partition`] splits the
 //! jobs into shards by key; [`order`] sets the order of dispatch.
 
@@ -11,6 +11,7 @@ pub mod order;
 pub mod partition;
 pub mod spec;
 mod spec_error;
+mod spec_file;
 
 pub use expand::{load, Campaign, Job};
 pub use key::{job_key, job_key_of_version};

@@ -1,5 +1,5 @@
-//! Campaign specs: reading a TOML (or, by extension, JSON) file and checking every key
-//! before anything runs. Errors are one line naming the file, the key and the reason,
+//! Campaign specs: reading a TOML (or, by extension, JSON) file into the typed view of
+//! `spec_file.rs` (serde) and checking every key before anything runs. Errors are one line naming the file, the key and the reason,
 //! e.g. `demo.toml: sweep.v0.step: must be positive, got -5`.
 //!
 //! The grammar (docs/ARCHITECTURE.md, "Campaign spec"): `name`, `description`, `[model]` (model
@@ -14,10 +14,9 @@ use std::path::Path;
 use serde::Serialize;
 use serde_json::{Map, Value};
 
-use super::check::{
-    check_keys, kind, no_duplicates, number_axis, number_list, positive_int, velocity_axis, Ctx,
-};
+use super::check::{no_duplicates, no_unknown_keys, number_axis, number_list, velocity_axis, Ctx};
 pub use super::spec_error::{SpecError, MAX_AXIS_VALUES, MAX_JOBS};
+use super::spec_file::{kind, typed, Seeds, SpecFile, SweepFile, Table, Text};
 use crate::sim::{Params, SimError, IMPACT_KEYS};
 
 /// The impact velocity axis of a sweep.
@@ -147,52 +146,33 @@ impl Spec {
     }
 
     fn from_value(ctx: &Ctx, value: &Value) -> Result<Spec, SpecError> {
-        let top = value.as_object().ok_or_else(|| {
-            ctx.err(
-                "(top level)",
-                format!("expected a table, got {}", kind(value)),
-            )
-        })?;
-        check_keys(
+        let Table(top) = typed::<Table<SpecFile>>(ctx.file, "", value)?;
+        no_unknown_keys(
             ctx,
             "",
-            top,
+            top.unknown.keys(),
             &["name", "description", "model", "sweep", "output"],
         )?;
-        let name = match top.get("name") {
+        let name = match top.name {
             None => return Err(ctx.err("name", "missing (every campaign needs a name)")),
-            Some(Value::String(s)) => check_name(ctx, s)?,
-            Some(v) => return Err(ctx.err("name", format!("expected a string, got {}", kind(v)))),
+            Some(Text(s)) => check_name(ctx, &s)?,
         };
-        let description = match top.get("description") {
-            None => String::new(),
-            Some(Value::String(s)) => s.clone(),
-            Some(v) => {
-                return Err(ctx.err("description", format!("expected a string, got {}", kind(v))))
-            }
-        };
-        let model = match top.get("model") {
+        let description = top.description.map_or_else(String::new, |t| t.0);
+        let model = match top.model {
             None => Map::new(),
-            Some(Value::Object(m)) => check_model(ctx, m)?,
-            Some(v) => return Err(ctx.err("model", format!("expected a table, got {}", kind(v)))),
+            Some(Table(m)) => check_model(ctx, &m)?,
         };
-        let sweep = match top.get("sweep") {
+        let sweep = match top.sweep {
             None => return Err(ctx.err("sweep", "missing (the [sweep] table says what to run)")),
-            Some(Value::Object(m)) => check_sweep(ctx, m, &model)?,
-            Some(v) => return Err(ctx.err("sweep", format!("expected a table, got {}", kind(v)))),
+            Some(Table(s)) => check_sweep(ctx, s, &model)?,
         };
-        let series_every = match top.get("output") {
+        let series_every = match top.output {
             None => None,
-            Some(Value::Object(m)) => {
-                check_keys(ctx, "output", m, &["series_every"])?;
-                match m.get("series_every") {
-                    None => None,
-                    Some(v) => {
-                        Some(positive_int(ctx, "output.series_every", v, u32::MAX as u64)? as u32)
-                    }
-                }
+            Some(Table(out)) => {
+                no_unknown_keys(ctx, "output", out.unknown.keys(), &["series_every"])?;
+                // At most u32::MAX, checked when read.
+                out.series_every.map(|n| n.0 as u32)
             }
-            Some(v) => return Err(ctx.err("output", format!("expected a table, got {}", kind(v)))),
         };
         Ok(Spec {
             name,
@@ -354,7 +334,7 @@ fn check_model_axis(
     }
     let values: Vec<Value> = match (default, v) {
         (Value::Number(d), _) => {
-            let xs = number_axis(ctx, &key, v)?;
+            let xs = number_axis(ctx, &key, typed(ctx.file, &key, v)?)?;
             if d.is_f64() {
                 xs.into_iter().map(Value::from).collect()
             } else {
@@ -414,28 +394,23 @@ fn check_model_axis(
     })
 }
 
-fn check_sweep(
-    ctx: &Ctx,
-    m: &Map<String, Value>,
-    fixed: &Map<String, Value>,
-) -> Result<Sweep, SpecError> {
+fn check_sweep(ctx: &Ctx, m: SweepFile, fixed: &Map<String, Value>) -> Result<Sweep, SpecError> {
     let mut model = Vec::new();
-    for (k, v) in m {
-        if !IMPACT_AXES.contains(&k.as_str()) {
-            model.push(check_model_axis(ctx, k, v, fixed)?);
-        }
+    for (k, v) in &m.model {
+        model.push(check_model_axis(ctx, k, v, fixed)?);
     }
-    let get = |k: &str| {
-        m.get(k)
-            .ok_or_else(|| ctx.err(format!("sweep.{k}"), "missing"))
-    };
-    let radius = number_list(ctx, "sweep.radius", get("radius")?)?;
+    let missing = |k: &str| ctx.err(format!("sweep.{k}"), "missing");
+    let radius = number_list(
+        ctx,
+        "sweep.radius",
+        m.radius.ok_or_else(|| missing("radius"))?.0,
+    )?;
     for &r in &radius {
         if r <= 0.0 {
             return Err(ctx.err("sweep.radius", format!("must be positive, got {r}")));
         }
     }
-    let velocity = match (m.get("v0"), m.get("vn")) {
+    let velocity = match (m.v0, m.vn) {
         (Some(_), Some(_)) => return Err(ctx.err("sweep.vn", "give either v0 or vn, not both")),
         (None, None) => {
             return Err(ctx.err(
@@ -446,7 +421,11 @@ fn check_sweep(
         (Some(v), None) => Velocity::V0(velocity_axis(ctx, "sweep.v0", v)?),
         (None, Some(v)) => Velocity::Vn(velocity_axis(ctx, "sweep.vn", v)?),
     };
-    let theta = number_list(ctx, "sweep.theta", get("theta")?)?;
+    let theta = number_list(
+        ctx,
+        "sweep.theta",
+        m.theta.ok_or_else(|| missing("theta"))?.0,
+    )?;
     for &t in &theta {
         if !(t > 0.0 && t <= 90.0) {
             return Err(ctx.err(
@@ -455,38 +434,15 @@ fn check_sweep(
             ));
         }
     }
-    let seeds = match get("seeds")? {
-        Value::Array(a) => {
-            if a.is_empty() {
+    let seeds = match m.seeds.ok_or_else(|| missing("seeds"))? {
+        Seeds::List(seeds) => {
+            if seeds.is_empty() {
                 return Err(ctx.err("sweep.seeds", "empty list"));
             }
-            let mut out = Vec::with_capacity(a.len());
-            for (i, v) in a.iter().enumerate() {
-                match v.as_u64() {
-                    Some(s) => out.push(s),
-                    None => {
-                        return Err(ctx.err(
-                            format!("sweep.seeds[{i}]"),
-                            format!("expected a non-negative integer, got {}", kind(v)),
-                        ))
-                    }
-                }
-            }
-            no_duplicates(ctx, "sweep.seeds", &out)?;
-            out
+            no_duplicates(ctx, "sweep.seeds", &seeds)?;
+            seeds
         }
-        v => {
-            let n = positive_int(ctx, "sweep.seeds", v, MAX_AXIS_VALUES as u64).map_err(|_| {
-                ctx.err(
-                    "sweep.seeds",
-                    format!(
-                        "expected a count in 1..={MAX_AXIS_VALUES} or a list of seeds, got {}",
-                        kind(v)
-                    ),
-                )
-            })?;
-            (1..=n).collect()
-        }
+        Seeds::Count(n) => (1..=n).collect(),
     };
     let sweep = Sweep {
         radius,
