@@ -8,9 +8,9 @@
 //! jobs with reruns; [`serve`] shows the store in a browser, read-only; [`cli`] is the
 //! only module that talks to the user.
 
-pub mod analysis;
+pub(crate) mod analysis;
 pub mod campaign;
-pub mod chart;
+pub(crate) mod chart;
 pub mod cli;
 pub mod report;
 pub mod runner;

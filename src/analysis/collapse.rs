@@ -114,6 +114,7 @@ struct Flat<'a> {
 
 /// The collapse measure A^2 (module docs) of `groups` (control, values) rescaled with
 /// `exponent` and `shift`; about k - 1 for k groups that collapse perfectly.
+#[cfg(test)]
 pub fn collapse_measure(groups: &[(f64, &[f64])], exponent: f64, shift: f64) -> f64 {
     let sorted: Vec<(f64, Vec<f64>)> = groups
         .iter()
@@ -127,7 +128,7 @@ pub fn collapse_measure(groups: &[(f64, &[f64])], exponent: f64, shift: f64) -> 
     measure_sorted(&views, exponent, shift)
 }
 
-/// [`collapse_measure`] for groups whose values are sorted ascending. The rescaling
+/// The collapse measure for groups whose values are sorted ascending. The rescaling
 /// is increasing within a group (p^-a > 0), so the pooled order is a k-way merge of
 /// the groups: O(N k) per evaluation, no sort.
 fn measure_sorted(groups: &[(f64, &[f64])], exponent: f64, shift: f64) -> f64 {

@@ -37,7 +37,8 @@ pub enum Feature {
 /// The abscissa in which the local fit is made.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Axis {
-    /// Fit in v0.
+    /// Fit in v0 (the report fits in ln v0; the tests compare the two).
+    #[cfg_attr(not(test), allow(dead_code))]
     Linear,
     /// Fit in ln v0.
     Log,

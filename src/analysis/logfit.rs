@@ -29,16 +29,6 @@ pub enum Side {
     Below,
 }
 
-impl Side {
-    /// Stable machine-readable name (`above`, `below`).
-    pub fn name(self) -> &'static str {
-        match self {
-            Side::Above => "above",
-            Side::Below => "below",
-        }
-    }
-}
-
 /// A fit on one side of the critical point.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SideFit {

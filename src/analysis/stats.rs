@@ -68,6 +68,7 @@ pub fn std_dev(values: &[f64]) -> Option<f64> {
 }
 
 /// Standard error of the mean, `std_dev / sqrt(n)`; `None` for fewer than two values.
+#[cfg(test)]
 pub fn std_err(values: &[f64]) -> Option<f64> {
     std_dev(values).map(|s| s / (values.len() as f64).sqrt())
 }
@@ -78,7 +79,9 @@ pub enum Weighting<'a> {
     /// All points weigh the same; errors from the residual scatter.
     Unweighted,
     /// Absolute standard deviations of the y values (same units as y); weights
-    /// `1/sigma^2`, covariance `(X^T W X)^-1` without rescaling.
+    /// `1/sigma^2`, covariance `(X^T W X)^-1` without rescaling (the report's fits
+    /// weigh relatively; the tests check this one).
+    #[cfg_attr(not(test), allow(dead_code))]
     Sigma(&'a [f64]),
     /// Relative weights (any positive scale); covariance rescaled by the reduced
     /// chi-square, as for an unweighted fit.
@@ -99,16 +102,6 @@ pub struct LeastSquares {
     pub rss: f64,
     /// Number of points.
     pub n: usize,
-}
-
-impl LeastSquares {
-    /// Standard error of parameter `k`, if the covariance is known.
-    pub fn param_err(&self, k: usize) -> Option<f64> {
-        let p = self.params.len();
-        self.covariance
-            .as_ref()
-            .map(|c| c[k * p + k].max(0.0).sqrt())
-    }
 }
 
 /// Solves a linear least-squares problem with the design matrix given row by row
@@ -258,6 +251,7 @@ pub struct PolyFit {
 
 impl PolyFit {
     /// Evaluates the polynomial at `x`.
+    #[cfg(test)]
     pub fn eval(&self, x: f64) -> f64 {
         let t = x - self.x_ref;
         self.coeffs.iter().rev().fold(0.0, |acc, c| acc * t + c)
@@ -306,11 +300,6 @@ impl Resampler {
         Resampler::new(splitmix64(seed ^ splitmix64(index.wrapping_add(0x5eed))))
     }
 
-    /// A raw 64-bit random word.
-    pub fn next_u64(&mut self) -> u64 {
-        self.rng.next_u64()
-    }
-
     /// A uniform number in [0, 1) with 53 random bits.
     pub fn uniform(&mut self) -> f64 {
         (self.rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
@@ -329,7 +318,8 @@ impl Resampler {
         }
     }
 
-    /// A standard normal deviate (Box-Muller).
+    /// A standard normal deviate (Box-Muller), for the tests' synthetic data.
+    #[cfg(test)]
     pub fn normal(&mut self) -> f64 {
         let u1 = 1.0 - self.uniform();
         let u2 = self.uniform();

@@ -17,7 +17,7 @@ use super::tables::{
     critical_table, log_fit_table, missing_table, plate_timing_table, points_table, scaling_table,
     tau_table, vn_collapse_matched_table, vn_collapse_table,
 };
-use crate::analysis::{fit_all, CampaignData, FitOptions, Fits, GroupFits};
+use crate::analysis::{fit_all, CampaignData, FitOptions, Fits};
 use crate::store::campaign_results::{
     campaign_names, load_details, read_campaign, read_grid, read_info, JobTotals,
 };
@@ -106,14 +106,15 @@ pub fn write_single(
         &all_points,
     );
     let missing = missing_table(&data);
-    let critical = critical_table(&fits);
-    let nf = log_fit_table("nf_fit", "N_f", &fits, |g: &GroupFits| &g.nf);
-    let damage = log_fit_table("damage_fit", "d", &fits, |g: &GroupFits| &g.damage);
-    let tau = tau_table(&fits);
-    let scaling = scaling_table(&fits);
-    let vn_collapse = vn_collapse_table(&fits);
-    let vn_collapse_matched = vn_collapse_matched_table(&fits);
-    let plate_timing = plate_timing_table(&fits);
+    // The fit tables: the rows of fits.json.
+    let critical = critical_table(&model.critical_points);
+    let nf = log_fit_table("nf_fit", "N_f", &model.nf_fit);
+    let damage = log_fit_table("damage_fit", "d", &model.damage_fit);
+    let tau = tau_table(&model.tau);
+    let scaling = scaling_table(&model.velocity_scaling);
+    let vn_collapse = vn_collapse_table(&model.vn_collapse);
+    let vn_collapse_matched = vn_collapse_matched_table(&model.vn_collapse_matched);
+    let plate_timing = plate_timing_table(&model.plate_timing);
     let tables = [
         &points,
         &missing,

@@ -1,10 +1,15 @@
 //! `fits.json`, the report's model of every fit of a campaign: one row per entry of
 //! each of its tables (a missing number is `None`, `null` in the JSON) and the notes
 //! that say why each number is missing, all derived from [`Fits`] and serialised with
-//! serde (through [`serde_json::Value`], whose objects keep their keys sorted).
+//! serde (through [`serde_json::Value`], whose objects keep their keys sorted). The
+//! CSV and Markdown tables of the report are rendered from the same rows
+//! (`tables.rs`); what only a table shows (its `note` column, the sizes of the
+//! velocity-scaling fits) is carried in fields that the JSON skips.
 
 use serde::Serialize;
 use serde_json::Value;
+
+use super::format::fmt_num;
 
 use crate::analysis::{
     collapse_of, CampaignData, CriticalPoint, Estimate, Fits, GroupFits, LogLinearFit, Missing,
@@ -77,6 +82,9 @@ pub struct CriticalRow {
     pub specific_energy_c_err: Option<f64>,
     /// Runs of the (R, theta).
     pub runs: usize,
+    /// The table's note: why the point is missing, or that it has no error.
+    #[serde(skip)]
+    pub note: String,
 }
 
 /// One side of a log/linear fit.
@@ -100,6 +108,9 @@ pub struct SideRow {
     pub r2: Option<f64>,
     /// Runs in the fit.
     pub n: Option<usize>,
+    /// The table's note: why the fit is missing.
+    #[serde(skip)]
+    pub note: String,
 }
 
 /// tau at one velocity by one estimator.
@@ -132,6 +143,9 @@ pub enum TauRow {
         at_critical: bool,
         /// Runs pooled.
         runs: usize,
+        /// The table's note: the bins and R^2 of the fit, or why it is missing.
+        #[serde(skip)]
+        note: String,
     },
     /// Maximum likelihood.
     Mle {
@@ -157,6 +171,9 @@ pub enum TauRow {
         at_critical: bool,
         /// Runs pooled.
         runs: usize,
+        /// The table's note: the bins and R^2 of the fit, or why it is missing.
+        #[serde(skip)]
+        note: String,
     },
 }
 
@@ -190,6 +207,23 @@ pub struct ScalingRow {
     pub theta: Option<f64>,
     /// The velocity of the R collapse (cm/s).
     pub v0: Option<f64>,
+    /// What the table adds to each collapse, in the order alpha, (beta, lambda1),
+    /// (gamma, lambda2).
+    #[serde(skip)]
+    pub sizes: [ScalingSize; 3],
+}
+
+/// What a collapse of the velocity scaling was fitted on, for the table.
+#[derive(Debug, Clone, Default)]
+pub struct ScalingSize {
+    /// Groups (velocities or radii) of the collapse, if it was made.
+    pub groups: Option<usize>,
+    /// Fragments in them, if it was made.
+    pub samples: Option<usize>,
+    /// Runs of the groups, if they could be formed.
+    pub runs: Option<usize>,
+    /// The table's note: the collapse measure A^2, or why it is missing.
+    pub note: String,
 }
 
 /// The collapse onto v_n of one observable at one radius (dimensionless spreads).
@@ -213,6 +247,9 @@ pub struct CollapseRow {
     pub ratio: Option<f64>,
     /// The seed noise on the same scale.
     pub noise: Option<f64>,
+    /// The table's note: why numbers are missing.
+    #[serde(skip)]
+    pub note: String,
 }
 
 /// [`CollapseRow`] over the seeds that every grid point of the radius has.
@@ -263,6 +300,9 @@ pub struct PlateRow {
     pub contact_ms_err: Option<f64>,
     /// Sample interval of the series (ms).
     pub sample_ms: Option<f64>,
+    /// The table's note: why numbers are missing.
+    #[serde(skip)]
+    pub note: String,
 }
 
 /// Why one estimate is missing, and where.
@@ -318,10 +358,16 @@ fn sides(fit: &Estimate<LogLinearFit>) -> [(&'static str, Estimate<&SideFit>); 2
     }
 }
 
+/// A table's note for a missing estimate.
+fn missing(e: &dyn std::fmt::Display) -> String {
+    format!("missing: {e}")
+}
+
 fn side_rows(g: &GroupFits, fit: &Estimate<LogLinearFit>) -> Vec<SideRow> {
     sides(fit)
         .into_iter()
         .map(|(side, f)| {
+            let note = f.as_ref().err().map_or_else(String::new, |e| missing(e));
             let f = f.ok();
             SideRow {
                 radius: g.radius,
@@ -333,12 +379,19 @@ fn side_rows(g: &GroupFits, fit: &Estimate<LogLinearFit>) -> Vec<SideRow> {
                 intercept_err: f.map(|f| f.intercept_err),
                 r2: f.map(|f| f.r2),
                 n: f.map(|f| f.n),
+                note,
             }
         })
         .collect()
 }
 
-fn critical_row(g: &GroupFits, method: &'static str, c: Option<&CriticalPoint>) -> CriticalRow {
+fn critical_row(g: &GroupFits, method: &'static str, c: &Estimate<CriticalPoint>) -> CriticalRow {
+    let note = match c {
+        Ok(c) if c.v0_c_err.is_nan() => "no error: a grid point has a single seed".into(),
+        Ok(_) => String::new(),
+        Err(e) => missing(e),
+    };
+    let c = c.as_ref().ok();
     CriticalRow {
         radius: g.radius,
         theta: g.theta,
@@ -350,10 +403,19 @@ fn critical_row(g: &GroupFits, method: &'static str, c: Option<&CriticalPoint>) 
         specific_energy_c: c.map(|c| c.specific_energy_c),
         specific_energy_c_err: c.map(|c| c.specific_energy_c_err),
         runs: g.runs.len(),
+        note,
     }
 }
 
 fn tau_rows(g: &GroupFits, t: &TauAt) -> [TauRow; 2] {
+    let ls_note = match &t.ls {
+        Ok(f) => format!("{} bins, R^2 = {}", f.bins_used, fmt_num(f.r2)),
+        Err(e) => missing(e),
+    };
+    let mle_note = match &t.mle {
+        Ok(f) => format!("KS distance {}", fmt_num(f.ks_distance)),
+        Err(e) => missing(e),
+    };
     let ls = t.ls.as_ref().ok();
     let mle = t.mle.as_ref().ok();
     [
@@ -370,6 +432,7 @@ fn tau_rows(g: &GroupFits, t: &TauAt) -> [TauRow; 2] {
             r2: ls.map(|f| f.r2),
             at_critical: t.at_critical,
             runs: t.runs,
+            note: ls_note,
         },
         TauRow::Mle {
             radius: g.radius,
@@ -383,6 +446,7 @@ fn tau_rows(g: &GroupFits, t: &TauAt) -> [TauRow; 2] {
             p_value: mle.and_then(|f| f.p_value),
             at_critical: t.at_critical,
             runs: t.runs,
+            note: mle_note,
         },
     ]
 }
@@ -406,10 +470,58 @@ fn scaling_row(fits: &Fits) -> ScalingRow {
         radius: s.radius,
         theta: s.theta,
         v0: s.v0,
+        sizes: [&s.vx, &s.vy, &s.vy_radius].map(scaling_size),
+    }
+}
+
+fn scaling_size(fit: &Estimate<crate::analysis::CollapseFit>) -> ScalingSize {
+    let runs = fit
+        .as_ref()
+        .ok()
+        .map(|f| f.members.iter().map(Vec::len).sum::<usize>());
+    match collapse_of(fit) {
+        Ok(c) => ScalingSize {
+            groups: Some(c.groups),
+            samples: Some(c.samples),
+            runs,
+            note: format!("A^2 = {}", fmt_num(c.measure)),
+        },
+        Err(e) => ScalingSize {
+            groups: None,
+            samples: None,
+            runs,
+            note: missing(&e),
+        },
     }
 }
 
 /// One collapse as a row (missing values `None`).
+/// The table's note of a collapse: each missing number's reason, once.
+fn collapse_note(c: &VnCollapse) -> String {
+    let mut why: Vec<String> = Vec::new();
+    let mut add = |label: &str, e: &Missing| {
+        if !why.iter().any(|w| w.ends_with(e.to_string().as_str())) {
+            why.push(format!("{label}: {e}"));
+        }
+    };
+    for (label, e) in [("spread v_n", &c.vn.spread), ("spread v0", &c.v0.spread)] {
+        if let Err(e) = e {
+            add(label, e);
+        }
+    }
+    if let (Err(e), Ok(_), Ok(_)) = (&c.ratio, &c.vn.spread, &c.v0.spread) {
+        add("ratio", e);
+    }
+    if let Err(e) = c.noise() {
+        add("noise", e);
+    }
+    if why.is_empty() {
+        String::new()
+    } else {
+        missing(&why.join("; "))
+    }
+}
+
 fn collapse_row(c: &VnCollapse) -> CollapseRow {
     CollapseRow {
         radius: c.radius,
@@ -421,6 +533,7 @@ fn collapse_row(c: &VnCollapse) -> CollapseRow {
         spread_v0: c.v0.spread.as_ref().ok().copied(),
         ratio: c.ratio.as_ref().ok().copied(),
         noise: c.noise().as_ref().ok().copied(),
+        note: collapse_note(c),
     }
 }
 
@@ -434,6 +547,20 @@ fn plate_row(p: &crate::analysis::PlateTiming) -> PlateRow {
     let (t_ekmin_ms, t_ekmin_ms_err) = ms(&p.t_ekmin);
     let (dt_ms, dt_ms_err) = ms(&p.dt);
     let (contact_ms, contact_ms_err) = ms(&p.contact);
+    let mut why: Vec<String> = Vec::new();
+    for e in [&p.t_ekmin, &p.contact] {
+        if let Err(e) = e {
+            let e = e.to_string();
+            if !why.contains(&e) {
+                why.push(e);
+            }
+        }
+    }
+    let note = if why.is_empty() {
+        String::new()
+    } else {
+        missing(&why.join("; "))
+    };
     PlateRow {
         radius: p.radius,
         theta: p.theta,
@@ -452,6 +579,7 @@ fn plate_row(p: &crate::analysis::PlateTiming) -> PlateRow {
         contact_ms,
         contact_ms_err,
         sample_ms: p.sample.as_ref().ok().map(|s| s * MS),
+        note,
     }
 }
 
@@ -568,7 +696,7 @@ impl FitsJson {
                 .flat_map(|g| {
                     g.critical
                         .iter()
-                        .map(move |(m, c)| critical_row(g, m.name(), c.as_ref().ok()))
+                        .map(move |(m, c)| critical_row(g, m.name(), c))
                 })
                 .collect(),
             tau: g
@@ -612,8 +740,9 @@ mod tests {
     use crate::analysis::powerlaw::sample_power_law;
     use crate::analysis::seeds::points_over;
     use crate::analysis::stats::Resampler;
+    use crate::analysis::vn_collapse::COLLAPSE_OBSERVABLES;
     use crate::analysis::vn_collapse::{vn_collapse, vn_collapse_matched};
-    use crate::analysis::{fit_all, CriticalMethod, FitOptions, PointStats, COLLAPSE_OBSERVABLES};
+    use crate::analysis::{fit_all, CriticalMethod, FitOptions, PointStats};
     use crate::store::campaign_results::testdb::{empty, insert, FakeRun};
     use serde_json::json;
 
@@ -1019,7 +1148,9 @@ mod tests {
         assert!(notes
             .iter()
             .any(|n| n["what"] == "collapse onto v_n (N_f): noise" && n["radius"] == 3.0));
-        let t = crate::report::tables::vn_collapse_table(&fits);
+        let t = crate::report::tables::vn_collapse_table(
+            &FitsJson::new("vn", &data, &fits).vn_collapse,
+        );
         assert_eq!(t.rows.len(), 10);
         let csv = t.to_csv();
         assert!(csv.starts_with(
@@ -1091,7 +1222,9 @@ mod tests {
         let e = &json["vn_collapse_matched"][0];
         assert_eq!(e["seeds"], json!([1]));
         assert_eq!(e["radius"], 5.0);
-        let t = crate::report::tables::vn_collapse_matched_table(&fits);
+        let t = crate::report::tables::vn_collapse_matched_table(
+            &FitsJson::new("m", &data, &fits).vn_collapse_matched,
+        );
         assert!(
             t.to_csv().starts_with("R (cm),seeds,observable,"),
             "{}",
@@ -1204,7 +1337,9 @@ mod tests {
         assert!(notes
             .iter()
             .any(|n| n["what"] == "plate timing (t_Ekmin)" && n["v0"] == 500.0));
-        let t = crate::report::tables::plate_timing_table(&fits);
+        let t = crate::report::tables::plate_timing_table(
+            &FitsJson::new("pt", &data, &fits).plate_timing,
+        );
         let md = t.to_markdown();
         assert!(md.contains("| 30 | 90 | 250 |"), "{md}");
         assert!(md.contains("t_Ekmin - t_Fmax (ms)"), "{md}");

@@ -1,18 +1,16 @@
 //! Tables of the report and their two renderings: Markdown for `report.md` (values
 //! with their standard errors as `x ± e`, rounded to the error's second significant
 //! digit) and RFC 4180 CSV for machines (full precision, the error in its own
-//! `NAME_err` column, missing values empty). Also the report's tables themselves:
-//! seed averages per grid point, critical points, log-fits, tau, velocity scaling, the
-//! collapse onto v_n, plate-force timing and missing grid points.
+//! `NAME_err` column, missing values empty). Also the report's tables themselves: seed
+//! averages per grid point and missing grid points (from the campaign's data), and,
+//! rendered from the rows of `fits.json` (`fits.rs`), critical points, log-fits, tau,
+//! velocity scaling, the collapse onto v_n and plate-force timing.
 
 use std::fmt::Write;
 
-use super::fits::MS;
+use super::fits::{CollapseRow, CriticalRow, MatchedRow, PlateRow, ScalingRow, SideRow, TauRow};
 use super::format::{csv_field, fmt_est, fmt_num, md_escape};
-use crate::analysis::{
-    collapse_of, CampaignData, Estimate, Fits, GroupFits, LogLinearFit, Missing, PointStats,
-    SideFit, Stat, VnCollapse,
-};
+use crate::analysis::{CampaignData, PointStats, Stat};
 use crate::store::campaign_results::GridStatus;
 
 /// One cell of a table.
@@ -258,12 +256,18 @@ pub fn missing_table(data: &CampaignData) -> Table {
     t
 }
 
-fn reason(e: &dyn std::fmt::Display) -> Cell {
-    Cell::Text(format!("missing: {e}"))
+/// A value and its error, or [`Cell::Missing`].
+fn est(x: Option<f64>, e: Option<f64>) -> Cell {
+    x.map_or(Cell::Missing, |x| Cell::Est(x, e))
 }
 
-/// Critical points by each criterion.
-pub fn critical_table(fits: &Fits) -> Table {
+/// A count, or [`Cell::Missing`].
+fn count(n: Option<usize>) -> Cell {
+    n.map_or(Cell::Missing, |n| Cell::Int(n as i64))
+}
+
+/// Critical points by each criterion (the rows of `fits.json`'s `critical_points`).
+pub fn critical_table(rows: &[CriticalRow]) -> Table {
     let mut t = Table::new(
         "critical_points",
         "Critical points (bootstrap errors over seeds)",
@@ -278,46 +282,24 @@ pub fn critical_table(fits: &Fits) -> Table {
             Column::new("note", ""),
         ],
     );
-    for g in &fits.groups {
-        for (m, c) in &g.critical {
-            let head = [
-                Cell::Exact(g.radius),
-                Cell::Exact(g.theta),
-                Cell::Text(m.name().into()),
-            ];
-            let rest = match c {
-                Ok(c) => vec![
-                    Cell::Est(c.v0_c, Some(c.v0_c_err)),
-                    Cell::Est(c.vn_c, Some(c.vn_c_err)),
-                    Cell::Est(c.specific_energy_c, Some(c.specific_energy_c_err)),
-                    Cell::Int(c.runs as i64),
-                    Cell::Text(if c.v0_c_err.is_nan() {
-                        "no error: a grid point has a single seed".into()
-                    } else {
-                        String::new()
-                    }),
-                ],
-                Err(e) => vec![
-                    Cell::Missing,
-                    Cell::Missing,
-                    Cell::Missing,
-                    Cell::Int(g.runs.len() as i64),
-                    reason(e),
-                ],
-            };
-            t.rows.push(head.into_iter().chain(rest).collect());
-        }
+    for r in rows {
+        t.rows.push(vec![
+            Cell::Exact(r.radius),
+            Cell::Exact(r.theta),
+            Cell::Text(r.method.into()),
+            est(r.v0_c, r.v0_c_err),
+            est(r.vn_c, r.vn_c_err),
+            est(r.specific_energy_c, r.specific_energy_c_err),
+            Cell::Int(r.runs as i64),
+            Cell::Text(r.note.clone()),
+        ]);
     }
     t
 }
 
-/// The log/linear fits of one observable (`what`: e.g. `N_f`).
-pub fn log_fit_table(
-    name: &str,
-    what: &str,
-    fits: &Fits,
-    pick: impl Fn(&GroupFits) -> &Estimate<LogLinearFit>,
-) -> Table {
+/// The log/linear fits of one observable (`what`: e.g. `N_f`; the rows of
+/// `fits.json`'s `nf_fit` or `damage_fit`).
+pub fn log_fit_table(name: &str, what: &str, rows: &[SideRow]) -> Table {
     let mut t = Table::new(
         name,
         &format!("{what} = a ln(v_n/v_c) + {what}_c above v_c, {what} = s v_n + {what}_0 below"),
@@ -332,50 +314,23 @@ pub fn log_fit_table(
             Column::new("note", ""),
         ],
     );
-    for g in &fits.groups {
-        let sides: [(&str, Estimate<&SideFit>); 2] = match pick(g) {
-            Ok(f) => [
-                (
-                    "above",
-                    f.above.as_ref().map_err(|e| Missing::from(e.clone())),
-                ),
-                (
-                    "below",
-                    f.below.as_ref().map_err(|e| Missing::from(e.clone())),
-                ),
-            ],
-            Err(e) => [("above", Err(e.clone())), ("below", Err(e.clone()))],
-        };
-        for (side, f) in sides {
-            let head = [
-                Cell::Exact(g.radius),
-                Cell::Exact(g.theta),
-                Cell::Text(side.into()),
-            ];
-            let rest = match f {
-                Ok(f) => vec![
-                    Cell::Est(f.slope, Some(f.slope_err)),
-                    Cell::Est(f.intercept, Some(f.intercept_err)),
-                    Cell::Num(f.r2),
-                    Cell::Int(f.n as i64),
-                    Cell::Text(String::new()),
-                ],
-                Err(e) => vec![
-                    Cell::Missing,
-                    Cell::Missing,
-                    Cell::Missing,
-                    Cell::Missing,
-                    reason(&e),
-                ],
-            };
-            t.rows.push(head.into_iter().chain(rest).collect());
-        }
+    for r in rows {
+        t.rows.push(vec![
+            Cell::Exact(r.radius),
+            Cell::Exact(r.theta),
+            Cell::Text(r.side.into()),
+            est(r.slope, r.slope_err),
+            est(r.intercept, r.intercept_err),
+            Cell::opt(r.r2),
+            count(r.n),
+            Cell::Text(r.note.clone()),
+        ]);
     }
     t
 }
 
-/// tau by both estimators at each fitted velocity.
-pub fn tau_table(fits: &Fits) -> Table {
+/// tau by both estimators at each fitted velocity (the rows of `fits.json`'s `tau`).
+pub fn tau_table(rows: &[TauRow]) -> Table {
     let mut t = Table::new(
         "tau",
         "Fragment-mass exponent tau (fragments pooled over seeds, largest of each run left out)",
@@ -394,63 +349,76 @@ pub fn tau_table(fits: &Fits) -> Table {
             Column::new("note", ""),
         ],
     );
-    for g in &fits.groups {
-        for a in &g.tau {
-            let head = || {
-                [
-                    Cell::Exact(g.radius),
-                    Cell::Exact(g.theta),
-                    Cell::Exact(a.v0),
-                    Cell::Text(if a.at_critical { "yes" } else { "" }.into()),
-                    Cell::Int(a.runs as i64),
-                ]
-            };
-            let ls = match &a.ls {
-                Ok(f) => vec![
-                    Cell::Text("ls".into()),
-                    Cell::Est(f.tau, Some(f.tau_err)),
-                    Cell::Num(f.m_lo),
-                    Cell::Num(f.m_hi),
-                    Cell::Int(f.n_in_range as i64),
-                    Cell::Missing,
-                    Cell::Text(format!("{} bins, R^2 = {}", f.bins_used, fmt_num(f.r2))),
-                ],
-                Err(e) => missing_tau("ls", e),
-            };
-            let mle = match &a.mle {
-                Ok(f) => vec![
-                    Cell::Text("mle".into()),
-                    Cell::Est(f.tau, Some(f.tau_err)),
-                    Cell::Num(f.m_min),
-                    Cell::Missing,
-                    Cell::Int(f.n_tail as i64),
-                    Cell::opt(f.p_value),
-                    Cell::Text(format!("KS distance {}", fmt_num(f.ks_distance))),
-                ],
-                Err(e) => missing_tau("mle", e),
-            };
-            t.rows.push(head().into_iter().chain(ls).collect());
-            t.rows.push(head().into_iter().chain(mle).collect());
-        }
+    for r in rows {
+        let (radius, theta, v0, at_critical, runs, method, tau, tau_err) = match r {
+            TauRow::Ls {
+                radius,
+                theta,
+                v0,
+                at_critical,
+                runs,
+                method,
+                tau,
+                tau_err,
+                ..
+            }
+            | TauRow::Mle {
+                radius,
+                theta,
+                v0,
+                at_critical,
+                runs,
+                method,
+                tau,
+                tau_err,
+                ..
+            } => (radius, theta, v0, at_critical, runs, method, tau, tau_err),
+        };
+        let head = [
+            Cell::Exact(*radius),
+            Cell::Exact(*theta),
+            Cell::Exact(*v0),
+            Cell::Text(if *at_critical { "yes" } else { "" }.into()),
+            Cell::Int(*runs as i64),
+            Cell::Text((*method).into()),
+            est(*tau, *tau_err),
+        ];
+        let rest = match r {
+            TauRow::Ls {
+                m_min,
+                m_hi,
+                n,
+                note,
+                ..
+            } => [
+                Cell::opt(*m_min),
+                Cell::opt(*m_hi),
+                count(*n),
+                Cell::Missing,
+                Cell::Text(note.clone()),
+            ],
+            TauRow::Mle {
+                m_min,
+                n,
+                p_value,
+                note,
+                ..
+            } => [
+                Cell::opt(*m_min),
+                Cell::Missing,
+                count(*n),
+                Cell::opt(*p_value),
+                Cell::Text(note.clone()),
+            ],
+        };
+        t.rows.push(head.into_iter().chain(rest).collect());
     }
     t
 }
 
-fn missing_tau(method: &str, e: &Missing) -> Vec<Cell> {
-    vec![
-        Cell::Text(method.into()),
-        Cell::Missing,
-        Cell::Missing,
-        Cell::Missing,
-        Cell::Missing,
-        Cell::Missing,
-        reason(e),
-    ]
-}
-
-/// The velocity-distribution scaling exponents.
-pub fn scaling_table(fits: &Fits) -> Table {
-    let s = &fits.scaling;
+/// The velocity-distribution scaling exponents (`fits.json`'s `velocity_scaling`),
+/// one line per collapse.
+pub fn scaling_table(s: &ScalingRow) -> Table {
     let mut t = Table::new(
         "velocity_scaling",
         "Velocity-distribution scaling (bootstrap errors over seeds)",
@@ -473,9 +441,21 @@ pub fn scaling_table(fits: &Fits) -> Table {
             s.theta.map_or("—".into(), |x| x.to_string())
         )
     };
-    let rows = [
-        ("n(v_x): alpha", "v0", fixed(s.radius), &s.vx),
-        ("n(v_y): beta, lambda1", "v0", fixed(s.radius), &s.vy),
+    let lines = [
+        (
+            "n(v_x): alpha",
+            "v0",
+            fixed(s.radius),
+            est(s.alpha, s.alpha_err),
+            Cell::Missing,
+        ),
+        (
+            "n(v_y): beta, lambda1",
+            "v0",
+            fixed(s.radius),
+            est(s.beta, s.beta_err),
+            est(s.lambda1, s.lambda1_err),
+        ),
         (
             "n(v_y): gamma, lambda2",
             "R",
@@ -484,50 +464,31 @@ pub fn scaling_table(fits: &Fits) -> Table {
                 s.v0.map_or("—".into(), |x| x.to_string()),
                 s.theta.map_or("—".into(), |x| x.to_string())
             ),
-            &s.vy_radius,
+            est(s.gamma, s.gamma_err),
+            est(s.lambda2, s.lambda2_err),
         ),
     ];
-    for (dist, control, at, fit) in rows {
-        let head = [
+    for ((dist, control, at, exponent, shift), size) in lines.into_iter().zip(&s.sizes) {
+        t.rows.push(vec![
             Cell::Text(dist.into()),
             Cell::Text(control.into()),
             Cell::Text(at),
-        ];
-        let runs = match fit {
-            Ok(f) => Cell::Int(f.members.iter().map(Vec::len).sum::<usize>() as i64),
-            Err(_) => Cell::Missing,
-        };
-        let rest = match collapse_of(fit) {
-            Ok(c) => vec![
-                Cell::Est(c.exponent, Some(c.exponent_err)),
-                match (c.shift, c.shift_err) {
-                    (Some(x), e) => Cell::Est(x, e),
-                    _ => Cell::Missing,
-                },
-                Cell::Int(c.groups as i64),
-                Cell::Int(c.samples as i64),
-                runs,
-                Cell::Text(format!("A^2 = {}", fmt_num(c.measure))),
-            ],
-            Err(e) => vec![
-                Cell::Missing,
-                Cell::Missing,
-                Cell::Missing,
-                Cell::Missing,
-                runs,
-                reason(&e),
-            ],
-        };
-        t.rows.push(head.into_iter().chain(rest).collect());
+            exponent,
+            shift,
+            count(size.groups),
+            count(size.samples),
+            count(size.runs),
+            Cell::Text(size.note.clone()),
+        ]);
     }
     t
 }
 
-/// The collapse onto v_n: per radius and observable, the spread of the angles' curves
-/// against v_n and against v0, their ratio and the seed noise (all dimensionless).
-pub fn vn_collapse_table(fits: &Fits) -> Table {
-    let rows: Vec<(&VnCollapse, Option<&[i64]>)> =
-        fits.vn_collapse.iter().map(|c| (c, None)).collect();
+/// The collapse onto v_n (`fits.json`'s `vn_collapse`): per radius and observable,
+/// the spread of the angles' curves against v_n and against v0, their ratio and the
+/// seed noise (all dimensionless).
+pub fn vn_collapse_table(rows: &[CollapseRow]) -> Table {
+    let rows: Vec<(&CollapseRow, Option<&[i64]>)> = rows.iter().map(|c| (c, None)).collect();
     collapse_table(
         "vn_collapse",
         "Spread of the curves over the angles (degrees) against v_n and against v0",
@@ -536,10 +497,10 @@ pub fn vn_collapse_table(fits: &Fits) -> Table {
     )
 }
 
-/// [`vn_collapse_table`] over the seeds that every grid point of the radius has.
-pub fn vn_collapse_matched_table(fits: &Fits) -> Table {
-    let rows: Vec<(&VnCollapse, Option<&[i64]>)> = fits
-        .vn_collapse_matched
+/// [`vn_collapse_table`] over the seeds that every grid point of the radius has
+/// (`fits.json`'s `vn_collapse_matched`).
+pub fn vn_collapse_matched_table(rows: &[MatchedRow]) -> Table {
+    let rows: Vec<(&CollapseRow, Option<&[i64]>)> = rows
         .iter()
         .map(|m| (&m.collapse, Some(m.seeds.as_slice())))
         .collect();
@@ -556,7 +517,7 @@ fn collapse_table(
     name: &str,
     title: &str,
     with_seeds: bool,
-    rows: &[(&VnCollapse, Option<&[i64]>)],
+    rows: &[(&CollapseRow, Option<&[i64]>)],
 ) -> Table {
     let mut columns = vec![Column::new("R", "cm")];
     if with_seeds {
@@ -576,16 +537,6 @@ fn collapse_table(
     let mut t = Table::new(name, title, columns);
     for (c, seeds) in rows {
         let angles: Vec<String> = c.angles.iter().map(|a| a.to_string()).collect();
-        let mut why: Vec<String> = Vec::new();
-        let mut cell = |label: &str, e: &Estimate<f64>| match e {
-            Ok(x) => Cell::Num(*x),
-            Err(e) => {
-                if !why.iter().any(|w| w.ends_with(e.to_string().as_str())) {
-                    why.push(format!("{label}: {e}"));
-                }
-                Cell::Missing
-            }
-        };
         let mut row = vec![Cell::Exact(c.radius)];
         if let Some(seeds) = seeds {
             let list: Vec<String> = seeds.iter().map(|s| s.to_string()).collect();
@@ -594,37 +545,22 @@ fn collapse_table(
         row.extend([
             Cell::Text(c.observable.into()),
             Cell::Text(angles.join(", ")),
-            Cell::Int(c.vn.points as i64),
-            Cell::Int(c.v0.points as i64),
-            cell("spread v_n", &c.vn.spread),
-            cell("spread v0", &c.v0.spread),
-            match (&c.ratio, &c.vn.spread, &c.v0.spread) {
-                (Ok(x), _, _) => Cell::Num(*x),
-                (Err(e), Ok(_), Ok(_)) => cell("ratio", &Err(e.clone())),
-                _ => Cell::Missing,
-            },
-            cell("noise", c.noise()),
+            Cell::Int(c.points_vn as i64),
+            Cell::Int(c.points_v0 as i64),
+            Cell::opt(c.spread_vn),
+            Cell::opt(c.spread_v0),
+            Cell::opt(c.ratio),
+            Cell::opt(c.noise),
+            Cell::Text(c.note.clone()),
         ]);
-        let note = if why.is_empty() {
-            Cell::Text(String::new())
-        } else {
-            reason(&why.join("; "))
-        };
-        t.rows.push(row.into_iter().chain([note]).collect());
+        t.rows.push(row);
     }
     t
 }
 
-fn ms(s: &Estimate<Stat>) -> Cell {
-    match s {
-        Ok(s) => Cell::Est(s.mean * MS, s.se.map(|e| e * MS)),
-        Err(_) => Cell::Missing,
-    }
-}
-
 /// The plate-force peak against the kinetic-energy minimum per grid point (times in
-/// ms, mean ± standard error over the seeds).
-pub fn plate_timing_table(fits: &Fits) -> Table {
+/// ms, mean ± standard error over the seeds; `fits.json`'s `plate_timing`).
+pub fn plate_timing_table(rows: &[PlateRow]) -> Table {
     let mut t = Table::new(
         "plate_timing",
         "Plate-force peak and kinetic-energy minimum (mean ± standard error over the seeds)",
@@ -644,39 +580,21 @@ pub fn plate_timing_table(fits: &Fits) -> Table {
             Column::new("note", ""),
         ],
     );
-    for p in &fits.plate_timing {
-        let mut why: Vec<String> = Vec::new();
-        for e in [&p.t_ekmin, &p.contact] {
-            if let Err(e) = e {
-                let e = e.to_string();
-                if !why.contains(&e) {
-                    why.push(e);
-                }
-            }
-        }
-        let note = if why.is_empty() {
-            Cell::Text(String::new())
-        } else {
-            reason(&why.join("; "))
-        };
+    for p in rows {
         t.rows.push(vec![
             Cell::Exact(p.radius),
             Cell::Exact(p.theta),
             Cell::Exact(p.v0),
             Cell::Num(p.vn),
             Cell::Int(p.runs as i64),
-            Cell::Est(p.t_fmax.mean * MS, p.t_fmax.se.map(|e| e * MS)),
-            ms(&p.t_ekmin),
-            ms(&p.dt),
-            Cell::stat(&p.f_max),
-            p.ek_min_over_e0
-                .as_ref()
-                .map_or(Cell::Missing, |x| Cell::Num(*x)),
-            ms(&p.contact),
-            p.sample
-                .as_ref()
-                .map_or(Cell::Missing, |x| Cell::Num(x * MS)),
-            note,
+            Cell::Est(p.t_fmax_ms, p.t_fmax_ms_err),
+            est(p.t_ekmin_ms, p.t_ekmin_ms_err),
+            est(p.dt_ms, p.dt_ms_err),
+            Cell::Est(p.f_max, p.f_max_err),
+            Cell::opt(p.ek_min_over_e0),
+            est(p.contact_ms, p.contact_ms_err),
+            Cell::opt(p.sample_ms),
+            Cell::Text(p.note.clone()),
         ]);
     }
     t
