@@ -5,13 +5,13 @@
 //! worker pool with the [`sim`] simulator and hands results to [`store`] (SQLite);
 //! [`analysis`] estimates from what the store holds; [`report`] writes tables, fits and
 //! plots (drawn with the small chart library [`chart`]); [`verify`] compares stored
-//! jobs with reruns; [`serve`] shows the store in a browser, read-only; [`cli`] is the
-//! only module that talks to the user.
+//! jobs with reruns; [`serve`] shows the store in a browser, read-only. The command
+//! line lives in the binary (`src/main.rs`, `src/cli/`), the only place that talks to
+//! the user, and uses this library's public API like any other program.
 
 pub(crate) mod analysis;
 pub mod campaign;
 pub(crate) mod chart;
-pub mod cli;
 pub mod report;
 pub mod runner;
 pub mod serve;

@@ -1,6 +1,9 @@
-//! The `shatter` binary: parse the command line, run it, map errors to exit codes.
+//! The `shatter` binary: the command line (`cli/`, one file per subcommand) over the
+//! `shatter` library; parses the arguments, runs the command, maps errors to exit codes.
 use std::process::ExitCode;
 
+mod cli;
+
 fn main() -> ExitCode {
-    shatter::cli::main()
+    cli::main()
 }

@@ -8,8 +8,8 @@
 
 use std::path::PathBuf;
 
-use crate::store::merge::{MergeError, ShardMerge};
-use crate::store::Store;
+use shatter::store::merge::{MergeError, ShardMerge};
+use shatter::store::Store;
 
 /// Arguments of `shatter merge`.
 #[derive(Debug, clap::Args)]

@@ -1,7 +1,7 @@
 //! `shatter params`: every model parameter key with its unit, default, allowed range
 //! and one line of description; `--format json` for programs.
 
-use crate::sim::{Params, PARAM_DOCS};
+use shatter::sim::{Params, PARAM_DOCS};
 
 /// Arguments of `shatter params`.
 #[derive(Debug, clap::Args)]

@@ -7,8 +7,8 @@ use std::path::PathBuf;
 use anyhow::Context;
 
 use super::query::{print_table, Cell};
-use crate::campaign;
-use crate::store::{JobState, WallTimes};
+use shatter::campaign;
+use shatter::store::{JobState, WallTimes};
 
 /// Arguments of `shatter plan`.
 #[derive(Debug, clap::Args)]

@@ -17,7 +17,7 @@ use rusqlite::hooks::{AuthAction, AuthContext, Authorization};
 use rusqlite::types::ValueRef;
 
 use super::ExitError;
-use crate::report::format::csv_field;
+use shatter::report::csv_field;
 
 /// Output formats of `query`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
@@ -350,7 +350,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         );
     }
     let mut store = super::open_read_only(&args.db)?;
-    let signal = crate::runner::signals::install().context("installing the signal handlers")?;
+    let signal = shatter::runner::signals::install().context("installing the signal handlers")?;
     let why: Arc<std::sync::Mutex<Option<Stop>>> = Arc::default();
     let conn = store.conn_mut();
     conn.authorizer(Some(|ctx: AuthContext<'_>| match ctx.action {

@@ -4,7 +4,7 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use crate::report::{write_report, FitOptions};
+use shatter::report::{write_report, FitOptions};
 
 /// Arguments of `shatter report`.
 #[derive(Debug, clap::Args)]

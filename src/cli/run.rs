@@ -8,10 +8,10 @@ use std::sync::Arc;
 use anyhow::Context;
 
 use super::ExitError;
-use crate::campaign::{self, Shard};
-use crate::runner::{self, Backlog, Progress, RunConfig};
-use crate::sim::{simulate, RunOptions};
-use crate::store::{JobState, Store, Worker, REGISTER_CHUNK};
+use shatter::campaign::{self, Shard};
+use shatter::runner::{self, Backlog, Progress, RunConfig};
+use shatter::sim::{simulate, RunOptions};
+use shatter::store::{JobState, Store, Worker, REGISTER_CHUNK};
 
 /// Arguments of `shatter run`.
 #[derive(Debug, clap::Args)]

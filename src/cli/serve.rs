@@ -1,10 +1,10 @@
 //! `shatter serve`: a read-only web view of the store (overview, campaign and run
-//! pages) on a local address; see [`crate::serve`].
+//! pages) on a local address; see [`shatter::serve`].
 
 use std::io::Write;
 use std::path::PathBuf;
 
-use crate::serve::{parse_bind, Server};
+use shatter::serve::{parse_bind, Server};
 
 /// Arguments of `shatter serve`.
 #[derive(Debug, clap::Args)]

@@ -7,10 +7,10 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 
-use crate::campaign::job_key;
-use crate::report::{pictures, vtk};
-use crate::sim::{self, Params, RunOptions, MODEL_VERSION};
-use crate::store::Store;
+use shatter::campaign::job_key;
+use shatter::report::{pictures, vtk};
+use shatter::sim::{self, Params, RunOptions, MODEL_VERSION};
+use shatter::store::Store;
 
 /// Steps between two `--vtk` frames unless `--vtk-every` says otherwise.
 const DEFAULT_VTK_EVERY: u64 = 100;

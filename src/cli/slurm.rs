@@ -13,8 +13,8 @@ use std::process::Command;
 
 use anyhow::{bail, Context};
 
-use crate::campaign;
-use crate::store::Store;
+use shatter::campaign;
+use shatter::store::Store;
 
 /// Arguments of `shatter slurm`.
 #[derive(Debug, clap::Args)]

@@ -6,7 +6,7 @@ use std::path::PathBuf;
 use anyhow::Context;
 
 use super::query::{print_table, Cell};
-use crate::store::{host_name, unix_now};
+use shatter::store::{host_name, unix_now};
 
 /// Arguments of `shatter status`.
 #[derive(Debug, clap::Args)]

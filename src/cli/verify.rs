@@ -12,10 +12,10 @@ use std::time::Instant;
 use anyhow::Context;
 
 use super::ExitError;
-use crate::runner;
-use crate::sim::MODEL_VERSION;
-use crate::store::Store;
-use crate::verify::{self, JobCheck, Verification, DEFAULT_SAMPLE};
+use shatter::runner;
+use shatter::sim::MODEL_VERSION;
+use shatter::store::Store;
+use shatter::verify::{self, JobCheck, Verification, DEFAULT_SAMPLE};
 
 /// Arguments of `shatter verify`.
 #[derive(Debug, clap::Args)]
@@ -94,7 +94,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             versions.join(", ")
         );
     }
-    let code = crate::code_version();
+    let code = shatter::code_version();
     println!(
         "verify {}: {} of {} done jobs (sample seed {}) with shatter {code}, model version {MODEL_VERSION}",
         args.campaign,

@@ -26,4 +26,5 @@ pub(crate) mod write;
 pub use crate::analysis::FitOptions;
 pub use build::ReportSummary;
 pub use error::ReportError;
+pub use format::csv_field;
 pub use write::write_report;
