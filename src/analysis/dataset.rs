@@ -129,3 +129,13 @@ pub(crate) fn ascending(values: impl Iterator<Item = f64>) -> Vec<f64> {
     v.dedup();
     v
 }
+
+/// The dataset of campaign `name` of a test database (`store::campaign_results::testdb`),
+/// read back as the report reads it.
+#[cfg(test)]
+pub(crate) fn from_test_db(conn: &rusqlite::Connection, name: &str) -> CampaignData {
+    use crate::store::campaign_results::{read_campaign, read_grid, read_info};
+    let info = read_info(conn, name, "mem").unwrap().unwrap();
+    let grid = read_grid(conn, name, None).unwrap();
+    CampaignData::new(read_campaign(conn, info, grid, None).unwrap())
+}

@@ -139,3 +139,79 @@ pub fn plate_timing(data: &CampaignData) -> Vec<PlateTiming> {
     }
     out
 }
+
+#[cfg(test)]
+pub(crate) mod tests {
+    use super::*;
+    use crate::store::campaign_results::testdb::{empty, insert, FakeRun};
+
+    /// Campaign `pt`: R = 30 cm, theta = 90, v0 = 250, seeds 1-3: the force peaks at
+    /// 2.0, 2.1, 2.2 ms and E_k is smallest (0.1 E0) 0.1 ms later; the plate pushes
+    /// from 0.3 ms to 4.1, 4.2, 4.3 ms; samples every 0.1 ms. v0 = 500: one run, no
+    /// series.
+    pub(crate) fn known_timing() -> CampaignData {
+        use crate::store::campaign_results::testdb::add_series;
+        let run = |v0: f64, seed: i64| FakeRun {
+            radius: 30.0,
+            theta: 90.0,
+            v0,
+            seed,
+            m_max: 50.0,
+            m_2nd: 10.0,
+            n_fragments: 3,
+            damage: 0.1,
+            plate_force: 1e6 * seed as f64,
+            fragments: vec![(50.0, 0.0, 0.0), (10.0, 0.0, 0.0)],
+        };
+        let conn = empty();
+        let runs = [run(250.0, 1), run(250.0, 2), run(250.0, 3), run(500.0, 1)];
+        insert(&conn, "pt", &runs, &[]);
+        let e0 = 0.5 * 100.0 * 250.0 * 250.0;
+        for s in 1..=3usize {
+            let k_min = 20 + s;
+            let rows: Vec<(f64, f64, f64)> = (0..60usize)
+                .map(|k| {
+                    let t = k as f64 * 1e-4;
+                    let force = if (3..=40 + s).contains(&k) { 5.0 } else { 0.0 };
+                    let d = k as f64 - k_min as f64;
+                    (t, force, e0 * (0.1 + 0.01 * d * d))
+                })
+                .collect();
+            add_series(
+                &conn,
+                &format!("pt-{}", s - 1),
+                (19 + s) as f64 * 1e-4,
+                &rows,
+            );
+        }
+        crate::analysis::dataset::from_test_db(&conn, "pt")
+    }
+
+    #[test]
+    fn plate_timing_has_the_known_times() {
+        let data = known_timing();
+        let list = plate_timing(&data);
+        assert_eq!(list.len(), 2);
+        let p = &list[0];
+        assert_eq!((p.radius, p.theta, p.v0, p.runs), (30.0, 90.0, 250.0, 3));
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-9;
+        let se3 = 1e-4 / 3f64.sqrt();
+        assert!(close(p.t_fmax.mean, 2.1e-3) && close(p.t_fmax.se.unwrap(), se3));
+        let t_ek = p.t_ekmin.as_ref().unwrap();
+        assert!(
+            close(t_ek.mean, 2.2e-3) && close(t_ek.se.unwrap(), se3),
+            "{t_ek:?}"
+        );
+        let dt = p.dt.as_ref().unwrap();
+        assert!(close(dt.mean, 1e-4) && dt.se.unwrap() < 1e-12, "{dt:?}");
+        assert!(close(p.f_max.mean, 2e6) && close(p.f_max.se.unwrap(), 1e6 / 3f64.sqrt()));
+        assert!(close(*p.ek_min_over_e0.as_ref().unwrap(), 0.1));
+        let c = p.contact.as_ref().unwrap();
+        assert!(close(c.mean, 3.9e-3) && close(c.se.unwrap(), se3), "{c:?}");
+        assert!(close(*p.sample.as_ref().unwrap(), 1e-4));
+        let q = &list[1];
+        assert_eq!((q.v0, q.runs), (500.0, 1));
+        assert!(q.t_ekmin.is_err() && q.contact.is_err() && q.dt.is_err());
+        assert_eq!(q.f_max.se, None);
+    }
+}

@@ -735,14 +735,8 @@ impl FitsJson {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::analysis::dataset::common_seeds;
-    use crate::analysis::plate_timing::plate_timing;
-    use crate::analysis::powerlaw::sample_power_law;
-    use crate::analysis::seeds::points_over;
-    use crate::analysis::stats::Resampler;
-    use crate::analysis::vn_collapse::COLLAPSE_OBSERVABLES;
-    use crate::analysis::vn_collapse::{vn_collapse, vn_collapse_matched};
-    use crate::analysis::{fit_all, CriticalMethod, FitOptions, PointStats};
+    use crate::analysis::fit_all;
+    use crate::analysis::vn_collapse::{vn_collapse, COLLAPSE_OBSERVABLES};
     use crate::store::campaign_results::testdb::{empty, insert, FakeRun};
     use serde_json::json;
 
@@ -756,150 +750,21 @@ mod tests {
         crate::report::build::load(conn, name, db, None).unwrap()
     }
 
-    const VC: f64 = 257.0;
-    const TAU: f64 = 1.8;
-    const ALPHA: f64 = 0.9;
-    const BETA: f64 = 0.6;
-    const LAMBDA1: f64 = 0.4;
-
-    /// R = 10 cm, normal impact, v0 = 50..=600 step 50, 5 seeds: m_2nd/m_tot a
-    /// log-normal bump peaking at VC, N_f = 20 ln(v_n/VC) + 10 above VC and linear
-    /// below, 300 power-law fragments per run (TAU, m_min 1 g) with v_x ~ v0^ALPHA and
-    /// v_y = -LAMBDA1 v0 + v0^BETA noise from v0 = 250 on. Plus R = 20 cm with two velocities
-    /// only (nothing can be located there).
-    fn synthetic() -> Vec<FakeRun> {
-        let mut rs = Resampler::new(11);
-        let mut runs = Vec::new();
-        for i in 1..=12 {
-            let v0 = 50.0 * i as f64;
-            let z = (v0 / VC).ln() / 0.35;
-            for seed in 1..=5 {
-                let above = v0 >= VC;
-                let nf = if above {
-                    20.0 * (v0 / VC).ln() + 10.0
-                } else {
-                    10.0 * v0 / VC
-                };
-                // The grid point nearest VC (250) already has the power law.
-                let k = if v0 >= 250.0 { 300 } else { 3 };
-                let mut fragments: Vec<(f64, f64, f64)> = (0..k)
-                    .map(|_| {
-                        let m = sample_power_law(&mut rs, TAU, 1.0);
-                        let vx = v0.powf(ALPHA) * rs.normal();
-                        let vy = -LAMBDA1 * v0 + v0.powf(BETA) * rs.normal();
-                        (m, vx, vy)
-                    })
-                    .collect();
-                fragments.sort_by(|a, b| b.0.total_cmp(&a.0));
-                runs.push(FakeRun {
-                    radius: 10.0,
-                    theta: 90.0,
-                    v0,
-                    seed,
-                    m_max: 100.0 / (1.0 + (v0 / VC).powi(3)),
-                    m_2nd: 100.0 * (0.25 * (-0.5 * z * z).exp() + 0.005 * rs.normal()),
-                    n_fragments: (nf + 0.5 * rs.normal()).round().max(1.0) as i64,
-                    damage: 0.01 * v0 / VC,
-                    plate_force: 1e6 * v0,
-                    fragments,
-                });
-            }
-        }
-        for v0 in [100.0, 200.0] {
-            runs.push(FakeRun {
-                radius: 20.0,
-                theta: 90.0,
-                v0,
-                seed: 1,
-                m_max: 90.0,
-                m_2nd: 5.0,
-                n_fragments: 2,
-                damage: 0.01,
-                plate_force: 1.0,
-                fragments: vec![(90.0, 0.0, 0.0), (5.0, 1.0, -1.0)],
-            });
-        }
-        runs
-    }
-
-    fn quick() -> FitOptions {
-        FitOptions {
-            critical_bootstrap: 100,
-            gof_replicates: 20,
-            collapse_bootstrap: 20,
-            radius_scaling_v0: 400.0,
-        }
-    }
+    use crate::analysis::fits::tests::{quick, synthetic};
 
     #[test]
-    fn known_answers_are_recovered_and_assembled() {
-        let conn = empty();
-        insert(&conn, "syn", &synthetic(), &[]);
-        let data = load(&conn, "syn", "mem");
+    fn known_answers_are_assembled() {
+        // The data and the analysis' numbers: `analysis::fits`'s tests.
+        let data = crate::analysis::fits::tests::synthetic_campaign();
         let fits = fit_all(&data, &quick());
-        assert_eq!(fits.groups.len(), 2);
         let g = &fits.groups[0];
-        assert_eq!((g.radius, g.theta), (10.0, 90.0));
-
-        // The peak of m_2nd, located between the grid points 250 and 300.
         let c = g.primary.as_ref().unwrap();
-        assert_eq!(c.method, CriticalMethod::SecondLargestPeak);
-        println!("v0_c = {:.1} +- {:.1}", c.v0_c, c.v0_c_err);
-        assert!((c.v0_c - VC).abs() < 3.0 * c.v0_c_err + 5.0, "{c:?}");
-        assert!(c.v0_c_err > 0.0);
-
-        // N_f = 20 ln(v_n/v_c) + 10 above.
         let nf = g.nf.as_ref().unwrap().above.as_ref().unwrap();
-        println!(
-            "a = {:.2} +- {:.2}, N_c = {:.2}",
-            nf.slope, nf.slope_err, nf.intercept
-        );
-        assert!((nf.slope - 20.0).abs() < 3.0 * nf.slope_err + 1.0, "{nf:?}");
-
-        // tau at the velocity nearest v_c (250) and above.
         let at = g.tau.iter().find(|t| t.at_critical).unwrap();
-        assert_eq!(at.v0, 250.0);
-        assert!(g
-            .tau
-            .iter()
-            .filter(|t| !t.at_critical)
-            .all(|t| t.v0 > c.v0_c));
         let mle = at.mle.as_ref().unwrap();
-        println!("tau mle = {:.3} +- {:.3}", mle.tau, mle.tau_err);
-        assert!((mle.tau - TAU).abs() < 2.0 * mle.tau_err + 0.03, "{mle:?}");
-        assert!(mle.p_value.is_some());
-        let ls = at.ls.as_ref().unwrap();
-        println!("tau ls = {:.3} +- {:.3}", ls.tau, ls.tau_err);
-        assert!((ls.tau - TAU).abs() < 0.2, "{ls:?}");
-
-        // The velocity collapse over v0 at R = 10 cm.
         let s = &fits.scaling;
-        assert_eq!(s.radius, Some(10.0));
         let vx = collapse_of(&s.vx).unwrap();
         let vy = collapse_of(&s.vy).unwrap();
-        println!(
-            "alpha = {:.3} +- {:.3}, beta = {:.3} +- {:.3}, lambda1 = {:?}",
-            vx.exponent, vx.exponent_err, vy.exponent, vy.exponent_err, vy.shift
-        );
-        assert!(
-            (vx.exponent - ALPHA).abs() < 3.0 * vx.exponent_err + 0.05,
-            "{vx:?}"
-        );
-        assert!(
-            (vy.exponent - BETA).abs() < 3.0 * vy.exponent_err + 0.05,
-            "{vy:?}"
-        );
-        assert!((vy.shift.unwrap() - LAMBDA1).abs() < 0.05, "{vy:?}");
-        // R = 20 cm has no critical point, and two radii are too few: no R collapse.
-        assert!(s.v0.is_none());
-        assert!(
-            matches!(
-                collapse_of(&s.vy_radius).unwrap_err(),
-                Missing::FewRadii { need: 3, most: 1 }
-            ),
-            "{:?}",
-            s.vy_radius
-        );
 
         // fits.json: the documented keys, and nulls with notes for R = 20 cm.
         let json = to_json("syn", &data, &fits);
@@ -1034,90 +899,21 @@ mod tests {
         insta::assert_snapshot!(serde_json::to_string_pretty(&json).unwrap());
     }
 
-    /// A run of the collapse campaign at normal speed `vn` (cm/s): every observable a
-    /// function of v_n only, m_max and m_2nd with a seed offset of +-1 g (se 0.01 in
-    /// units of m_tot = 100 g over two seeds), d shifted by `d_offset`.
-    fn vn_run(radius: f64, theta: f64, vn: f64, seed: i64, d_offset: f64) -> FakeRun {
-        let v0 = vn / theta.to_radians().sin();
-        let pm = if seed == 1 { -1.0 } else { 1.0 };
-        let m_max = 100.0 / (1.0 + (vn / 250.0).powi(2)) + pm;
-        let m_2nd = 5.0 + vn / 100.0 + pm;
-        FakeRun {
-            radius,
-            theta,
-            v0,
-            seed,
-            m_max,
-            m_2nd,
-            n_fragments: (20.0 * (vn / 100.0).ln()).round() as i64 + 2,
-            damage: 0.001 * vn + d_offset,
-            plate_force: 1.0,
-            fragments: vec![(m_max, 0.0, 0.0), (m_2nd, 0.0, 0.0), (vn / 200.0, 0.0, 0.0)],
-        }
+    /// The spread against v_n of d at R = 5 cm, as the analysis gives it.
+    fn d_spread(data: &CampaignData) -> f64 {
+        let list = vn_collapse(&data.points);
+        let d = list
+            .iter()
+            .find(|c| c.radius == 5.0 && c.observable == "d")
+            .unwrap();
+        *d.vn.spread.as_ref().unwrap()
     }
 
     #[test]
     fn curves_of_v_n_collapse_against_v_n_and_not_against_v0() {
-        // R = 5 cm: theta = 90, 60, 45 sampled at the same v_n (v0 = v_n / sin theta),
-        // two seeds; d at 60 deg shifted by 0.01. R = 3 cm: two angles, one seed (no
-        // noise). R = 8 cm: one angle (no entry).
-        let vns = [100.0, 150.0, 200.0, 300.0, 400.0, 600.0];
-        let mut runs = Vec::new();
-        for th in [90.0, 60.0, 45.0] {
-            for &vn in &vns {
-                for seed in [1, 2] {
-                    let offset = if th == 60.0 { 0.01 } else { 0.0 };
-                    runs.push(vn_run(5.0, th, vn, seed, offset));
-                }
-            }
-        }
-        for th in [90.0, 45.0] {
-            runs.extend(vns.iter().map(|&vn| vn_run(3.0, th, vn, 1, 0.0)));
-        }
-        runs.extend(vns.iter().map(|&vn| vn_run(8.0, 90.0, vn, 1, 0.0)));
-        let conn = empty();
-        insert(&conn, "vn", &runs, &[]);
-        let data = load(&conn, "vn", "mem");
-        let list = vn_collapse(&data.points);
-        assert_eq!(list.len(), 2 * COLLAPSE_OBSERVABLES.len(), "{list:?}");
-        assert!(list.iter().all(|c| c.radius != 8.0));
-        let at = |r: f64, q: &str| {
-            list.iter()
-                .find(|c| c.radius == r && c.observable == q)
-                .unwrap()
-        };
-        for (q, _) in COLLAPSE_OBSERVABLES {
-            let c = at(5.0, q);
-            assert_eq!(c.angles, vec![90.0, 60.0, 45.0]);
-            assert_eq!(c.vn.points, vns.len(), "{c:?}");
-            // v0 overlap: [100 / sin 45, 600]: 5 grid v0 of 90 deg (150-600), 4 of 60
-            // deg (173-462), 5 of 45 deg (141-566).
-            assert_eq!(c.v0.points, 14, "{c:?}");
-            let v0 = *c.v0.spread.as_ref().unwrap();
-            assert!(v0 > 0.02, "{q}: {c:?}");
-            if q != "d" {
-                let vn = *c.vn.spread.as_ref().unwrap();
-                assert!(vn < 1e-9, "{q}: {c:?}");
-                assert!(*c.ratio.as_ref().unwrap() < 1e-6, "{q}: {c:?}");
-            }
-        }
-        // d: offsets 0, 0.01, 0 at every v_n: population sd sqrt(2) 0.01 / 3, over the
-        // range of d on [100, 600]: 0.61 - 0.1.
-        let d = at(5.0, "d");
-        let want = 2f64.sqrt() * 0.01 / 3.0 / 0.51;
-        let got = *d.vn.spread.as_ref().unwrap();
-        assert!((got - want).abs() < 1e-9, "{got} vs {want}");
-        // m_max/m_tot: se 0.01 at every point, over the range f(100) - f(600).
-        let f = |vn: f64| 1.0 / (1.0 + (vn / 250.0f64).powi(2));
-        let noise = *at(5.0, "m_max/m_tot").noise().as_ref().unwrap();
-        assert!(
-            (noise - 0.01 / (f(100.0) - f(600.0))).abs() < 1e-9,
-            "{noise}"
-        );
-        // Identical seeds of N_f: noise 0; one seed at R = 3 cm: no noise, a reason.
-        assert_eq!(*at(5.0, "N_f").noise().as_ref().unwrap(), 0.0);
-        assert!(at(3.0, "N_f").noise().is_err());
-
+        // The data and the analysis' numbers: `analysis::vn_collapse`'s tests.
+        let data = crate::analysis::vn_collapse::tests::three_angles();
+        let got = d_spread(&data);
         // fits.json and the table.
         let fits = fit_all(&data, &quick());
         let json = to_json("vn", &data, &fits);
@@ -1161,56 +957,8 @@ mod tests {
 
     #[test]
     fn matched_seeds_take_out_the_seed_scatter() {
-        // R = 5 cm: theta = 90 with seeds 1 and 2 (m_max -1 and +1 around the curve),
-        // theta = 45 with seed 1 only, at the same v_n. All seeds: the angles' means
-        // differ by 1 (of m_tot 100); seed 1 alone: the same curve. R = 3 cm: no seed
-        // at every grid point (90 has seed 2 only, 45 seed 1 only): no entry.
-        let vns = [100.0, 150.0, 200.0, 300.0, 400.0, 600.0];
-        let mut runs = Vec::new();
-        for &vn in &vns {
-            runs.push(vn_run(5.0, 90.0, vn, 1, 0.0));
-            runs.push(vn_run(5.0, 90.0, vn, 2, 0.0));
-            runs.push(vn_run(5.0, 45.0, vn, 1, 0.0));
-            runs.push(vn_run(3.0, 90.0, vn, 2, 0.0));
-            runs.push(vn_run(3.0, 45.0, vn, 1, 0.0));
-        }
-        let conn = empty();
-        insert(&conn, "m", &runs, &[]);
-        let data = load(&conn, "m", "mem");
-        assert_eq!(common_seeds(&data.runs, 5.0), vec![1]);
-        assert!(common_seeds(&data.runs, 3.0).is_empty());
-        let pts = points_over(&data.runs, 5.0, &[1]);
-        assert_eq!(pts.len(), 2 * vns.len());
-        assert!(pts.iter().all(|p| p.runs == 1 && p.m_max.se.is_none()));
-        assert_eq!(pts[0].theta, 90.0, "theta descending, as the stored points");
-        // Over seeds 1 and 2 the points equal the stored seed means.
-        let both = points_over(&data.runs, 5.0, &[1, 2]);
-        let stored: Vec<&PointStats> = data.points.iter().filter(|p| p.radius == 5.0).collect();
-        for (a, b) in both.iter().zip(&stored) {
-            assert_eq!((a.theta, a.v0, a.runs), (b.theta, b.v0, b.runs));
-            assert!((a.m_max.mean - b.m_max.mean).abs() < 1e-12);
-            assert_eq!(a.m_max.se.is_some(), b.m_max.se.is_some());
-        }
-        let all = vn_collapse(&data.points);
-        let matched = vn_collapse_matched(&data.runs);
-        assert_eq!(matched.len(), COLLAPSE_OBSERVABLES.len());
-        assert!(matched
-            .iter()
-            .all(|m| m.seeds == [1] && m.collapse.radius == 5.0));
-        let spread = |c: &VnCollapse| *c.vn.spread.as_ref().unwrap();
-        let of = |list: &[VnCollapse], q: &str| {
-            list.iter()
-                .find(|c| c.radius == 5.0 && c.observable == q)
-                .cloned()
-                .unwrap()
-        };
-        let m_all = of(&all, "m_max/m_tot");
-        let m_one = matched
-            .iter()
-            .find(|m| m.collapse.observable == "m_max/m_tot")
-            .unwrap();
-        assert!(spread(&m_all) > 1e-3, "{m_all:?}");
-        assert!(spread(&m_one.collapse) < 1e-12, "{m_one:?}");
+        // The data and the analysis' numbers: `analysis::vn_collapse`'s tests.
+        let data = crate::analysis::vn_collapse::tests::matched_seeds();
         // In fits.json and the table, with the seeds.
         let fits = fit_all(&data, &quick());
         let json = to_json("m", &data, &fits);
@@ -1235,68 +983,8 @@ mod tests {
 
     #[test]
     fn plate_timing_has_the_known_times() {
-        use crate::store::campaign_results::testdb::add_series;
-        // R = 30 cm, theta = 90, v0 = 250, seeds 1-3: the force peaks at 2.0, 2.1,
-        // 2.2 ms and E_k is smallest (0.1 E0) 0.1 ms later; the plate pushes from 0.3
-        // ms to 4.1, 4.2, 4.3 ms; samples every 0.1 ms. v0 = 500: one run, no series.
-        let run = |v0: f64, seed: i64| FakeRun {
-            radius: 30.0,
-            theta: 90.0,
-            v0,
-            seed,
-            m_max: 50.0,
-            m_2nd: 10.0,
-            n_fragments: 3,
-            damage: 0.1,
-            plate_force: 1e6 * seed as f64,
-            fragments: vec![(50.0, 0.0, 0.0), (10.0, 0.0, 0.0)],
-        };
-        let conn = empty();
-        let runs = [run(250.0, 1), run(250.0, 2), run(250.0, 3), run(500.0, 1)];
-        insert(&conn, "pt", &runs, &[]);
-        let e0 = 0.5 * 100.0 * 250.0 * 250.0;
-        for s in 1..=3usize {
-            let k_min = 20 + s;
-            let rows: Vec<(f64, f64, f64)> = (0..60usize)
-                .map(|k| {
-                    let t = k as f64 * 1e-4;
-                    let force = if (3..=40 + s).contains(&k) { 5.0 } else { 0.0 };
-                    let d = k as f64 - k_min as f64;
-                    (t, force, e0 * (0.1 + 0.01 * d * d))
-                })
-                .collect();
-            add_series(
-                &conn,
-                &format!("pt-{}", s - 1),
-                (19 + s) as f64 * 1e-4,
-                &rows,
-            );
-        }
-        let data = load(&conn, "pt", "mem");
-        let list = plate_timing(&data);
-        assert_eq!(list.len(), 2);
-        let p = &list[0];
-        assert_eq!((p.radius, p.theta, p.v0, p.runs), (30.0, 90.0, 250.0, 3));
-        let close = |a: f64, b: f64| (a - b).abs() < 1e-9;
-        let se3 = 1e-4 / 3f64.sqrt();
-        assert!(close(p.t_fmax.mean, 2.1e-3) && close(p.t_fmax.se.unwrap(), se3));
-        let t_ek = p.t_ekmin.as_ref().unwrap();
-        assert!(
-            close(t_ek.mean, 2.2e-3) && close(t_ek.se.unwrap(), se3),
-            "{t_ek:?}"
-        );
-        let dt = p.dt.as_ref().unwrap();
-        assert!(close(dt.mean, 1e-4) && dt.se.unwrap() < 1e-12, "{dt:?}");
-        assert!(close(p.f_max.mean, 2e6) && close(p.f_max.se.unwrap(), 1e6 / 3f64.sqrt()));
-        assert!(close(*p.ek_min_over_e0.as_ref().unwrap(), 0.1));
-        let c = p.contact.as_ref().unwrap();
-        assert!(close(c.mean, 3.9e-3) && close(c.se.unwrap(), se3), "{c:?}");
-        assert!(close(*p.sample.as_ref().unwrap(), 1e-4));
-        let q = &list[1];
-        assert_eq!((q.v0, q.runs), (500.0, 1));
-        assert!(q.t_ekmin.is_err() && q.contact.is_err() && q.dt.is_err());
-        assert_eq!(q.f_max.se, None);
-
+        // The data and the analysis' numbers: `analysis::plate_timing`'s tests.
+        let data = crate::analysis::plate_timing::tests::known_timing();
         // fits.json in ms, a note for the point without a series.
         let fits = fit_all(&data, &quick());
         let json = to_json("pt", &data, &fits);
