@@ -198,4 +198,54 @@ mod tests {
         d.series_every = 10;
         assert_ne!(job_key(&d), k);
     }
+
+    /// Keys as the binary gave them before `Params` was touched by the surface work
+    /// (read from the `jobs` table after `shatter run`): whatever shape `Params` takes
+    /// in the code, its canonical JSON, and so every key of every stored job, must not
+    /// change.
+    #[test]
+    fn keys_of_known_parameter_sets_never_change() {
+        let default = Params::default();
+        assert_eq!(
+            canonical_json(&default),
+            concat!(
+                r#"{"model_version":4,"params":{"beam_damping":0.0,"beam_modulus":10000000000.0,"#,
+                r#""breaking":true,"circle_segments":128,"contact_damping":20000.0,"density":5.0,"#,
+                r#""disorder":0.8,"dt":0.0,"dt_factor":0.3,"eps_th":0.022,"force":false,"#,
+                r#""friction":0.3,"integrator":"gear","max_time":0.0,"min_cell_fraction":0.1,"#,
+                r#""plate_damping":60000.0,"plate_modulus":100000000000.0,"polygon_size":1.0,"#,
+                r#""quiet_window":0.0,"radius":30.0,"seed":1,"series_every":50,"#,
+                r#""tangential_ratio":0.25,"tension_only":true,"theta":90.0,"theta_th":0.55,"#,
+                r#""v0":250.0,"weibull_k":0.0,"young_modulus":10000000000.0}}"#
+            )
+        );
+        assert_eq!(
+            job_key(&default),
+            "f42b580477ed5f73c957ec51233693d4dc7d3035681362165e0e62b91e44893b"
+        );
+        let mut p = Params::default();
+        for (k, v) in [
+            ("radius", "10"),
+            ("v0", "400"),
+            ("theta", "45"),
+            ("seed", "7"),
+            ("eps_th", "0.01"),
+            ("integrator", "verlet"),
+            ("tension_only", "false"),
+            ("circle_segments", "64"),
+        ] {
+            p.set(k, v).unwrap();
+        }
+        assert_eq!(
+            job_key(&p),
+            "408022823c58754526b6a42f27a549aa35c8a8b2120a99c481f6b091ee4589f7"
+        );
+        p.set("weibull_k", "5").unwrap();
+        let want = "d56ab36579309ae02a0c129405e1fd218b607b49d4d9a0f8f381f77a3e9a9d0f";
+        assert_eq!(job_key(&p), want);
+        // The template of a base that differs only in the impact keys gives the same.
+        let mut base = p.clone();
+        base.v0 = 1.0;
+        assert_eq!(KeyTemplate::new(&base).job_key(&p), want);
+    }
 }
