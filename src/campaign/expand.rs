@@ -164,7 +164,7 @@ series_every = 20
         assert_eq!(c.jobs.len(), 12);
         let first = &c.jobs[0].params;
         assert_eq!((first.radius, first.v0, first.seed), (4.0, 100.0, 1));
-        assert_eq!(first.eps_th, 0.007);
+        assert_eq!(first.strength.eps_th, 0.007);
         assert_eq!(first.series_every, 20);
         let last = &c.jobs[11].params;
         assert_eq!((last.radius, last.v0, last.seed), (5.0, 300.0, 2));
@@ -201,10 +201,10 @@ series_every = 20
         let points: Vec<(f64, f64)> = c.jobs[..24]
             .iter()
             .step_by(6)
-            .map(|j| (j.params.friction, j.params.weibull_k))
+            .map(|j| (j.params.friction, j.params.strength.weibull_k))
             .collect();
         assert_eq!(points, [(0.1, 0.0), (0.1, 5.0), (0.3, 0.0), (0.3, 5.0)]);
-        assert!(c.jobs.iter().all(|j| j.params.eps_th == 0.007));
+        assert!(c.jobs.iter().all(|j| j.params.strength.eps_th == 0.007));
         assert_eq!(
             c.model_json,
             r#"{"eps_th":0.007,"polygon_size":1.0,"series_every":20,"swept":["friction","weibull_k"]}"#
@@ -217,7 +217,7 @@ series_every = 20
         let old: std::collections::HashSet<_> = c.jobs.iter().map(|j| j.key.clone()).collect();
         let new: Vec<_> = more.jobs.iter().filter(|j| !old.contains(&j.key)).collect();
         assert_eq!(new.len(), 24);
-        assert!(new.iter().all(|j| j.params.weibull_k == 10.0));
+        assert!(new.iter().all(|j| j.params.strength.weibull_k == 10.0));
         assert_eq!(more.model_json, c.model_json);
         // Sweeping another key is another campaign identity.
         let other = campaign(&SPEC.replace("seeds = 2", "seeds = 2\nweibull_k = [0, 5]")).unwrap();

@@ -127,8 +127,11 @@ mod tests {
         for base in [
             Params::default(),
             Params {
-                eps_th: 0.0123,
-                weibull_k: 3.0,
+                strength: crate::sim::Strength {
+                    eps_th: 0.0123,
+                    weibull_k: 3.0,
+                    ..Default::default()
+                },
                 ..Params::default()
             },
         ] {
@@ -192,7 +195,7 @@ mod tests {
         b.seed = 2;
         assert_ne!(job_key(&b), k);
         let mut c = a.clone();
-        c.eps_th = 0.0061;
+        c.strength.eps_th = 0.0061;
         assert_ne!(job_key(&c), k);
         let mut d = a.clone();
         d.series_every = 10;

@@ -35,7 +35,7 @@ impl SeedRank {
 fn cost(job: &Job) -> [f64; 3] {
     let p = &job.params;
     [
-        p.radius / p.polygon_size,
+        p.radius / p.lattice.polygon_size,
         p.v0 * p.theta.to_radians().sin(),
         p.v0,
     ]

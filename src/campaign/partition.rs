@@ -98,7 +98,7 @@ pub fn balanced_shards(jobs: &[Job], count: u32) -> Vec<u32> {
 
 /// The expected cost of a job, in units of one polygon-radius cubed: (R / a)^3.
 pub fn job_cost(job: &Job) -> f64 {
-    (job.params.radius / job.params.polygon_size).powi(3)
+    (job.params.radius / job.params.lattice.polygon_size).powi(3)
 }
 
 impl FromStr for Shard {

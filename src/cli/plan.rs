@@ -142,7 +142,7 @@ fn estimate(
         let p = &j.params;
         let same_a: Vec<&WallTimes> = walls
             .iter()
-            .filter(|w| w.polygon_size == p.polygon_size)
+            .filter(|w| w.polygon_size == p.lattice.polygon_size)
             .collect();
         if let Some(w) = same_a.iter().find(|w| w.radius == p.radius) {
             seconds += w.mean_seconds;

@@ -77,9 +77,9 @@ fn unit(rng: &mut ChaCha12Rng) -> f64 {
 impl Disc {
     /// Builds the disc of `params` (radius, polygon size, disorder, seed, ...).
     pub fn build(params: &Params) -> Result<Disc, SimError> {
-        let a = params.polygon_size;
+        let a = params.lattice.polygon_size;
         let r = params.radius;
-        let xi = params.disorder;
+        let xi = params.lattice.disorder;
         let margin = 3.0 * a;
         let ncell = ((2.0 * (r + margin)) / a).ceil() as usize;
         let side = ncell as f64 * a;
@@ -103,7 +103,7 @@ impl Disc {
             .ok_or_else(|| SimError::Geometry("Voronoi tessellation failed".into()))?;
 
         // The disc boundary: a regular polygon, counter-clockwise, centred at 0.
-        let nseg = params.circle_segments as usize;
+        let nseg = params.lattice.circle_segments as usize;
         let circle: Vec<Vec2> = (0..nseg)
             .map(|k| {
                 let phi = 2.0 * std::f64::consts::PI * k as f64 / nseg as f64;
@@ -117,7 +117,7 @@ impl Disc {
         // For every Voronoi cell: its clipped polygon, if kept.
         let mut kept: Vec<Option<u32>> = vec![None; voronoi.sites().len()];
         let mut polygons = Vec::new();
-        let min_area = params.min_cell_fraction * a * a;
+        let min_area = params.lattice.min_cell_fraction * a * a;
         for cell in voronoi.iter_cells() {
             let s = cell.site_position();
             if (s.x * s.x + s.y * s.y).sqrt() > r + 2.0 * a {

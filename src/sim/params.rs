@@ -1,6 +1,9 @@
-//! Every parameter of one simulation run, in one struct with one `Default`.
+//! Every parameter of one simulation run, in one struct with one `Default`, the
+//! lattice ([`Lattice`]) and the breaking rule ([`Strength`]) grouped in sub-structs
+//! that serde flattens.
 //!
-//! The field names are the parameter keys of the whole tool: `--set KEY=VALUE`, the
+//! The field names are the parameter keys of the whole tool (a group's fields under
+//! their own names, `eps_th`, not `strength.eps_th`): `--set KEY=VALUE`, the
 //! `[model]` table of a campaign spec, the `params` object of `simulate --json` and the
 //! store all use them. Units are CGS (cm, g, s, dyn); angles are in degrees.
 
@@ -43,7 +46,10 @@ impl Integrator {
     }
 }
 
-/// All parameters of one run. Every field is a key; see the module docs.
+/// All parameters of one run. Every field is a key, and so is every field of the
+/// groups [`Lattice`] and [`Strength`], flattened into the same flat namespace (their
+/// keys are `polygon_size`, `eps_th`, ..., never `lattice.polygon_size`); see the
+/// module docs.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Params {
@@ -56,14 +62,9 @@ pub struct Params {
     /// Seed of the random lattice; the seed alone decides the lattice (default: 1).
     pub seed: u64,
 
-    /// Side `a` of the lattice cells, i.e. the typical polygon size, cm (default: 1).
-    pub polygon_size: f64,
-    /// Disorder xi of the vectorizable random lattice, 0 < xi <= 1 (default: 0.8).
-    pub disorder: f64,
-    /// Clipped boundary pieces smaller than this fraction of a^2 are dropped (default: 0.1).
-    pub min_cell_fraction: f64,
-    /// Number of sides of the polygon that approximates the disc boundary (default: 128).
-    pub circle_segments: u32,
+    /// The random lattice the disc is cut from.
+    #[serde(flatten)]
+    pub lattice: Lattice,
     /// Density rho, g/cm^3; every polygon is 1 cm thick (default: 5).
     pub density: f64,
     /// Young's modulus E of the polygons (contact stiffness), dyn/cm^2 (default: 1e10).
@@ -72,21 +73,9 @@ pub struct Params {
     pub beam_modulus: f64,
     /// Stiffness E_p of the plate contact, dyn/cm^2 (default: 1e11).
     pub plate_modulus: f64,
-    /// Breaking threshold of the axial strain, dimensionless (default: 0.022; see the
-    /// calibration in reports/PAPER.md).
-    pub eps_th: f64,
-    /// Breaking threshold of the end rotation, degrees (default: 0.55; see the
-    /// calibration in reports/PAPER.md).
-    pub theta_th: f64,
-    /// Shape k of the Weibull strength disorder: every beam draws its own thresholds
-    /// from Weibull laws of scales `eps_th` and `theta_th` and shape k (large k = low
-    /// disorder); 0 = every beam has the scales themselves (default: 0).
-    pub weibull_k: f64,
-    /// Only stretching (eps > 0) counts towards the strain term of the breaking rule
-    /// (default: true, the papers' variant).
-    pub tension_only: bool,
-    /// Whether beams may break at all (default: true; false for elastic tests).
-    pub breaking: bool,
+    /// When a beam breaks.
+    #[serde(flatten)]
+    pub strength: Strength,
     /// Coulomb friction coefficient mu between polygons; the plate is frictionless
     /// (default: 0.3).
     pub friction: f64,
@@ -129,19 +118,12 @@ impl Default for Params {
             v0: 250.0,
             theta: 90.0,
             seed: 1,
-            polygon_size: 1.0,
-            disorder: 0.8,
-            min_cell_fraction: 0.1,
-            circle_segments: 128,
+            lattice: Lattice::default(),
             density: 5.0,
             young_modulus: 1e10,
             beam_modulus: 1e10,
             plate_modulus: 1e11,
-            eps_th: 0.022,
-            theta_th: 0.55,
-            weibull_k: 0.0,
-            tension_only: true,
-            breaking: true,
+            strength: Strength::default(),
             friction: 0.3,
             tangential_ratio: 0.25,
             contact_damping: 2e4,
@@ -154,6 +136,66 @@ impl Default for Params {
             quiet_window: 0.0,
             max_time: 0.0,
             series_every: 50,
+        }
+    }
+}
+
+/// The random lattice of the disc: the cells, their disorder and the cut along the
+/// boundary (keys of [`Params`], flattened).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Lattice {
+    /// Side `a` of the lattice cells, i.e. the typical polygon size, cm (default: 1).
+    pub polygon_size: f64,
+    /// Disorder xi of the vectorizable random lattice, 0 < xi <= 1 (default: 0.8).
+    pub disorder: f64,
+    /// Clipped boundary pieces smaller than this fraction of a^2 are dropped (default: 0.1).
+    pub min_cell_fraction: f64,
+    /// Number of sides of the polygon that approximates the disc boundary (default: 128).
+    pub circle_segments: u32,
+}
+
+impl Default for Lattice {
+    fn default() -> Self {
+        Lattice {
+            polygon_size: 1.0,
+            disorder: 0.8,
+            min_cell_fraction: 0.1,
+            circle_segments: 128,
+        }
+    }
+}
+
+/// The breaking rule of the beams: the thresholds, their disorder and what counts
+/// (keys of [`Params`], flattened).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Strength {
+    /// Breaking threshold of the axial strain, dimensionless (default: 0.022; see the
+    /// calibration in reports/PAPER.md).
+    pub eps_th: f64,
+    /// Breaking threshold of the end rotation, degrees (default: 0.55; see the
+    /// calibration in reports/PAPER.md).
+    pub theta_th: f64,
+    /// Shape k of the Weibull strength disorder: every beam draws its own thresholds
+    /// from Weibull laws of scales `eps_th` and `theta_th` and shape k (large k = low
+    /// disorder); 0 = every beam has the scales themselves (default: 0).
+    pub weibull_k: f64,
+    /// Only stretching (eps > 0) counts towards the strain term of the breaking rule
+    /// (default: true, the papers' variant).
+    pub tension_only: bool,
+    /// Whether beams may break at all (default: true; false for elastic tests).
+    pub breaking: bool,
+}
+
+impl Default for Strength {
+    fn default() -> Self {
+        Strength {
+            eps_th: 0.022,
+            theta_th: 0.55,
+            weibull_k: 0.0,
+            tension_only: true,
+            breaking: true,
         }
     }
 }
@@ -257,14 +299,14 @@ impl Params {
         let positive = [
             ("radius", self.radius),
             ("v0", self.v0),
-            ("polygon_size", self.polygon_size),
-            ("disorder", self.disorder),
+            ("polygon_size", self.lattice.polygon_size),
+            ("disorder", self.lattice.disorder),
             ("density", self.density),
             ("young_modulus", self.young_modulus),
             ("beam_modulus", self.beam_modulus),
             ("plate_modulus", self.plate_modulus),
-            ("eps_th", self.eps_th),
-            ("theta_th", self.theta_th),
+            ("eps_th", self.strength.eps_th),
+            ("theta_th", self.strength.theta_th),
             ("dt_factor", self.dt_factor),
         ];
         for (k, x) in positive {
@@ -273,13 +315,13 @@ impl Params {
             }
         }
         let non_negative = [
-            ("min_cell_fraction", self.min_cell_fraction),
+            ("min_cell_fraction", self.lattice.min_cell_fraction),
             ("friction", self.friction),
             ("tangential_ratio", self.tangential_ratio),
             ("contact_damping", self.contact_damping),
             ("plate_damping", self.plate_damping),
             ("beam_damping", self.beam_damping),
-            ("weibull_k", self.weibull_k),
+            ("weibull_k", self.strength.weibull_k),
             ("dt", self.dt),
             ("quiet_window", self.quiet_window),
             ("max_time", self.max_time),
@@ -306,33 +348,33 @@ impl Params {
                 format!("must be in (0, 90] degrees, got {}", self.theta),
             );
         }
-        if self.disorder > 1.0 {
+        if self.lattice.disorder > 1.0 {
             return err(
                 "disorder",
-                format!("must be in (0, 1], got {}", self.disorder),
+                format!("must be in (0, 1], got {}", self.lattice.disorder),
             );
         }
-        if self.min_cell_fraction >= 1.0 {
+        if self.lattice.min_cell_fraction >= 1.0 {
             return err(
                 "min_cell_fraction",
-                format!("must be below 1, got {}", self.min_cell_fraction),
+                format!("must be below 1, got {}", self.lattice.min_cell_fraction),
             );
         }
-        if self.circle_segments < 16 {
+        if self.lattice.circle_segments < 16 {
             return err(
                 "circle_segments",
-                format!("must be at least 16, got {}", self.circle_segments),
+                format!("must be at least 16, got {}", self.lattice.circle_segments),
             );
         }
         if self.series_every == 0 {
             return err("series_every", "must be at least 1".into());
         }
-        if self.radius < 2.0 * self.polygon_size {
+        if self.radius < 2.0 * self.lattice.polygon_size {
             return err(
                 "radius",
                 format!(
                     "must be at least twice polygon_size ({} cm), got {}",
-                    2.0 * self.polygon_size,
+                    2.0 * self.lattice.polygon_size,
                     self.radius
                 ),
             );
@@ -380,9 +422,9 @@ mod tests {
         p.set("seed", "7").unwrap();
         p.set("tension_only", "false").unwrap();
         p.set("integrator", "verlet").unwrap();
-        assert_eq!(p.eps_th, 0.01);
+        assert_eq!(p.strength.eps_th, 0.01);
         assert_eq!(p.seed, 7);
-        assert!(!p.tension_only);
+        assert!(!p.strength.tension_only);
         assert_eq!(p.integrator, Integrator::Verlet);
     }
 
@@ -415,5 +457,38 @@ mod tests {
             assert!(keys.iter().any(|x| x == k));
         }
         assert_eq!(keys.len(), Params::default().to_json().len());
+    }
+
+    #[test]
+    fn the_groups_keep_the_flat_keys_their_order_and_the_refusal_of_unknown_keys() {
+        let json = Params::default().to_json();
+        for k in ["polygon_size", "circle_segments", "eps_th", "breaking"] {
+            assert!(json.contains_key(k), "{k}");
+        }
+        assert!(!json.contains_key("lattice") && !json.contains_key("strength"));
+        // simulate --json prints the fields in this order, as before the groups.
+        let text = serde_json::to_string(&Params::default()).unwrap();
+        assert!(
+            text.starts_with(concat!(
+                r#"{"radius":30.0,"v0":250.0,"theta":90.0,"seed":1,"polygon_size":1.0,"#,
+                r#""disorder":0.8,"min_cell_fraction":0.1,"circle_segments":128,"density":5.0,"#
+            )),
+            "{text}"
+        );
+        assert!(
+            text.contains(r#""plate_modulus":100000000000.0,"eps_th":0.022,"theta_th":0.55,"weibull_k":0.0,"tension_only":true,"breaking":true,"friction":0.3,"#),
+            "{text}"
+        );
+        // Stored parameters with a key this binary does not know are refused.
+        let mut m = json.clone();
+        m.insert("nope".into(), Value::from(1));
+        let e = serde_json::from_value::<Params>(Value::Object(m)).unwrap_err();
+        assert!(e.to_string().contains("nope"), "{e}");
+        // A key left out takes its default, in a group as at the top.
+        let mut m = json;
+        m.remove("eps_th");
+        m.remove("v0");
+        let p: Params = serde_json::from_value(Value::Object(m)).unwrap();
+        assert_eq!(p, Params::default());
     }
 }

@@ -19,7 +19,7 @@ fn shaken(radius: f64, elastic: bool, amplitude: f64, set: &[(&str, &str)]) -> W
         p.set(k, v).unwrap();
     }
     if elastic {
-        p.breaking = false;
+        p.strength.breaking = false;
         p.contact_damping = 0.0;
         p.plate_damping = 0.0;
         p.beam_damping = 0.0;
@@ -275,10 +275,8 @@ fn disorder_keeps_the_lattice_and_changes_the_breaking() {
         seed: 2,
         ..Params::default()
     };
-    let weak = Params {
-        weibull_k: 5.0,
-        ..plain.clone()
-    };
+    let mut weak = plain.clone();
+    weak.strength.weibull_k = 5.0;
     let (a, b) = (Disc::build(&plain).unwrap(), Disc::build(&weak).unwrap());
     assert_eq!(a.polygons.len(), b.polygons.len());
     for (x, y) in a.beams.iter().zip(&b.beams) {

@@ -54,10 +54,10 @@ fn unit(rng: &mut ChaCha12Rng) -> f64 {
 /// `2b + 1` (rotation) of the strength stream.
 pub fn beam_thresholds(n_beams: usize, params: &Params) -> Vec<Threshold> {
     let scale = Threshold {
-        eps: params.eps_th,
-        theta: params.theta_th.to_radians(),
+        eps: params.strength.eps_th,
+        theta: params.strength.theta_th.to_radians(),
     };
-    let k = params.weibull_k;
+    let k = params.strength.weibull_k;
     if k == 0.0 {
         return vec![scale; n_beams];
     }
@@ -77,11 +77,12 @@ mod tests {
     use super::*;
 
     fn params(k: f64, seed: u64) -> Params {
-        Params {
-            weibull_k: k,
+        let mut p = Params {
             seed,
             ..Params::default()
-        }
+        };
+        p.strength.weibull_k = k;
+        p
     }
 
     /// Kolmogorov-Smirnov distance of `xs` from the Weibull law (x0, k).
@@ -101,8 +102,10 @@ mod tests {
     fn no_disorder_gives_every_beam_the_scales() {
         let p = params(0.0, 3);
         let t = beam_thresholds(100, &p);
-        assert!(t.iter().all(|x| x.eps == p.eps_th));
-        assert!(t.iter().all(|x| x.theta == p.theta_th.to_radians()));
+        assert!(t.iter().all(|x| x.eps == p.strength.eps_th));
+        assert!(t
+            .iter()
+            .all(|x| x.theta == p.strength.theta_th.to_radians()));
     }
 
     #[test]
@@ -115,12 +118,12 @@ mod tests {
             let mut eps: Vec<f64> = t.iter().map(|x| x.eps).collect();
             let mut th: Vec<f64> = t.iter().map(|x| x.theta).collect();
             let crit = 1.63 / (n as f64).sqrt();
-            let d_eps = ks_distance(&mut eps, p.eps_th, k);
-            let d_th = ks_distance(&mut th, p.theta_th.to_radians(), k);
+            let d_eps = ks_distance(&mut eps, p.strength.eps_th, k);
+            let d_th = ks_distance(&mut th, p.strength.theta_th.to_radians(), k);
             assert!(d_eps < crit, "k = {k}: KS distance {d_eps} of eps_th");
             assert!(d_th < crit, "k = {k}: KS distance {d_th} of theta_th");
             // The law is not just any law: against the wrong shape the test rejects.
-            let d_wrong = ks_distance(&mut eps, p.eps_th, 1.5 * k);
+            let d_wrong = ks_distance(&mut eps, p.strength.eps_th, 1.5 * k);
             assert!(d_wrong > 3.0 * crit, "k = {k}: wrong shape not rejected");
         }
     }

@@ -144,9 +144,9 @@ fn beam_item(
     rj: &Rec,
 ) -> BeamItem {
     let load = beam_load(b, stiff, rj.x - ri.x, ri.rot, rj.rot);
-    if p.breaking
+    if p.strength.breaking
         && may_break(&load, 0.5 * th.eps, 0.5 * th.theta)
-        && break_measure(&load, th.eps, th.theta, p.tension_only) >= 1.0
+        && break_measure(&load, th.eps, th.theta, p.strength.tension_only) >= 1.0
     {
         return BeamItem::Breaks(beam_energy(b, &load, p.beam_modulus));
     }
@@ -453,7 +453,7 @@ impl World {
             adj_start,
             adj,
             beam_out: vec![BeamOut::default(); disc.beams.len()],
-            neighbors: NeighborList::new(0.1 * params.polygon_size),
+            neighbors: NeighborList::new(0.1 * params.lattice.polygon_size),
             law,
             pool: None,
             scratch: vec![Scratch::default()],

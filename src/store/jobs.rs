@@ -747,8 +747,8 @@ mod tests {
                     |r| Ok((r.get(0)?, r.get(1)?, r.get(2)?, r.get(3)?)),
                 )
                 .unwrap();
-            assert_eq!(k, job.params.weibull_k);
-            assert_eq!(tension, job.params.tension_only);
+            assert_eq!(k, job.params.strength.weibull_k);
+            assert_eq!(tension, job.params.strength.tension_only);
             assert_eq!(eps, 0.007);
             assert_eq!(integrator, "gear");
         }

@@ -352,8 +352,8 @@ mod tests {
             Campaign::new("t".into(), Spec::parse(text, Path::new("t.toml")).unwrap()).unwrap();
         let job = &mut c.jobs[0];
         job.params.v0 = f64::from_bits(0x3feed663dba3496e) * 500.0;
-        job.params.eps_th = f64::from_bits(0x3fed35bd989ac6ee) * 0.03;
-        job.params.theta_th = f64::from_bits(0x3fe2810c71ad3a03);
+        job.params.strength.eps_th = f64::from_bits(0x3fed35bd989ac6ee) * 0.03;
+        job.params.strength.theta_th = f64::from_bits(0x3fe2810c71ad3a03);
         job.key = crate::campaign::job_key(&job.params);
         s.register(&c).unwrap();
         let back = s.job(&c.jobs[0].key).unwrap();
