@@ -9,10 +9,10 @@ use std::collections::BTreeMap;
 use serde_json::{json, Value};
 
 use super::estimates::{group_estimates, Stat};
+use super::failure::{known_campaign, Failure};
 use super::overview::progress_json;
 use super::pages::{esc, layout};
 use super::reply::Reply;
-use super::routes::{known_campaign, Failure};
 use super::sources::Sources;
 
 fn stat(s: &Stat) -> Value {

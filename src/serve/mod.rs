@@ -19,6 +19,7 @@ pub mod assets;
 pub mod campaign;
 pub mod error;
 pub mod estimates;
+pub mod failure;
 pub mod overview;
 pub mod pages;
 pub mod reply;

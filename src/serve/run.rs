@@ -7,9 +7,9 @@
 use serde_json::{json, Map, Value};
 
 use super::estimates::crack_picture;
+use super::failure::{resolve, Failure};
 use super::pages::{esc, layout};
 use super::reply::Reply;
-use super::routes::{resolve, Failure};
 use super::sources::Sources;
 use crate::sim::Break;
 use crate::store::read::{LookupError, StoredJob, StoredRun};
