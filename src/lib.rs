@@ -3,8 +3,8 @@
 //!
 //! Data flows one way: [`campaign`] expands a spec into jobs; [`runner`] runs them on a
 //! worker pool with the [`sim`] simulator and hands results to [`store`] (SQLite);
-//! [`analysis`] estimates from what the store holds; [`report`] writes tables, fits and
-//! plots (drawn with the small chart library [`chart`]); [`verify`] compares stored
+//! `analysis` (internal) estimates from what the store holds; [`report`] writes tables, fits and
+//! plots (drawn with the small internal chart library `chart`); [`verify`] compares stored
 //! jobs with reruns; [`serve`] shows the store in a browser, read-only. The command
 //! line lives in the binary (`src/main.rs`, `src/cli/`), the only place that talks to
 //! the user, and uses this library's public API like any other program.
