@@ -85,7 +85,7 @@ fn assert_matches_local(merged: &Path, local: &Path, dir: &Path) {
     // Observables (all but the timings), key by key.
     let observables = "SELECT key, model_version, n_polygons, n_beams, n_broken, damage_ratio,
         n_fragments, m_total, m_max, m_2nd, moment_1, moment_2, m_avg, e0, e_kinetic_final,
-        e_broken, plate_force_max, t_plate_force_max, t_contact, steps, dt, t_end, stop_reason
+        e_broken, plate_force_max, t_plate_force_max, t_first_contact, steps, dt, t_end, stop_reason
         FROM runs ORDER BY key";
     let want = dump(&l, observables);
     assert_eq!(want.len() as i64, JOBS);

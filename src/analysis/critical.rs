@@ -12,6 +12,13 @@
 //! redrawn with replacement, the feature is located again, and the standard deviation
 //! of the replicates is the error. At fixed theta the location in v_n = v0 sin(theta)
 //! is the same point scaled, and the critical specific energy is E0/m_tot = v0_c^2 / 2.
+//!
+//! Each location is checked against the grid it came from ([`GridCheck`]): the
+//! *bracket* of the grid extremum (the grid maximum of a peak, the steepest grid
+//! segment of an inflection) is the interval between its neighbours on the curve; an
+//! estimate outside it was extrapolated by the parabola. The *gap* is the grid
+//! interval the estimate lies in; wider than four standard errors (the estimate's
+//! +-2 sigma), the grid is too coarse around it to resolve it.
 
 use super::error::{check_finite, check_positive, AnalysisError, Result};
 use super::stats::{bootstrap, mean, polyfit, Resampler};
@@ -143,6 +150,137 @@ pub fn locate(grid: &[GridPoint], feature: Feature, opts: &LocateOptions) -> Res
         v0_err: if covered { spread.std[0] } else { f64::NAN },
         replicates: spread.replicates,
         failed: spread.failed,
+    })
+}
+
+/// Which end of the grid an extremum is at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Edge {
+    /// The first (lowest) grid velocity.
+    Low,
+    /// The last (highest) grid velocity.
+    High,
+}
+
+/// Where the grid alone puts a feature: the extremum of the mean curve and the
+/// interval between its neighbours (speeds in cm/s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridBracket {
+    /// The grid extremum: the grid speed of the largest mean (a peak), or the
+    /// midpoint (in the fit's abscissa) of the steepest grid segment (an inflection).
+    pub extremum: f64,
+    /// The extremum's lower neighbour on the curve (the extremum itself at the low
+    /// edge).
+    pub lo: f64,
+    /// The extremum's upper neighbour (the extremum itself at the high edge).
+    pub hi: f64,
+    /// The edge the extremum is at, if any: then the feature is not bracketed.
+    pub edge: Option<Edge>,
+}
+
+/// The grid extremum of `feature` on the mean curve of `grid` and its bracket; `None`
+/// with fewer points than the feature needs (3 for a peak, 4 for an inflection).
+pub fn grid_bracket(grid: &[GridPoint], feature: Feature, axis: Axis) -> Option<GridBracket> {
+    let mut grid: Vec<&GridPoint> = grid.iter().filter(|g| !g.values.is_empty()).collect();
+    grid.sort_by(|a, b| a.v0.total_cmp(&b.v0));
+    let need = if feature == Feature::Peak { 3 } else { 4 };
+    if grid.len() < need || grid.iter().any(|g| g.v0.is_nan() || g.v0 <= 0.0) {
+        return None;
+    }
+    let u: Vec<f64> = grid
+        .iter()
+        .map(|g| match axis {
+            Axis::Linear => g.v0,
+            Axis::Log => g.v0.ln(),
+        })
+        .collect();
+    let to_v0 = |t: f64| match axis {
+        Axis::Linear => t,
+        Axis::Log => t.exp(),
+    };
+    let means: Vec<f64> = grid
+        .iter()
+        .map(|g| mean(&g.values).unwrap_or(0.0))
+        .collect();
+    // The abscissae in v0 (a peak's are the grid speeds themselves, exactly).
+    let (x, y, max): (Vec<f64>, Vec<f64>, bool) = match feature {
+        Feature::Peak => (grid.iter().map(|g| g.v0).collect(), means, true),
+        Feature::SteepestDescent => (
+            u.windows(2).map(|w| to_v0(0.5 * (w[0] + w[1]))).collect(),
+            u.windows(2)
+                .zip(means.windows(2))
+                .map(|(uw, yw)| (yw[1] - yw[0]) / (uw[1] - uw[0]))
+                .collect(),
+            false,
+        ),
+    };
+    let n = x.len();
+    let key = |i: usize| if max { y[i] } else { -y[i] };
+    let i = (0..n).max_by(|&a, &b| key(a).total_cmp(&key(b)))?;
+    let edge = if i == 0 {
+        Some(Edge::Low)
+    } else if i == n - 1 {
+        Some(Edge::High)
+    } else {
+        None
+    };
+    Some(GridBracket {
+        extremum: x[i],
+        lo: x[i.saturating_sub(1)],
+        hi: x[(i + 1).min(n - 1)],
+        edge,
+    })
+}
+
+/// How a located feature sits on its grid (speeds in cm/s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridCheck {
+    /// The grid extremum and its bracket.
+    pub bracket: GridBracket,
+    /// Lower end of the grid interval the estimate lies in.
+    pub gap_lo: f64,
+    /// Upper end of that interval.
+    pub gap_hi: f64,
+    /// The estimate lies outside the bracket of the grid extremum.
+    pub outside_bracket: bool,
+    /// The gap is wider than four standard errors of the estimate (never with no
+    /// error).
+    pub coarse: bool,
+}
+
+impl GridCheck {
+    /// Whether either flag is set.
+    pub fn flagged(&self) -> bool {
+        self.outside_bracket || self.coarse
+    }
+}
+
+/// Checks the estimate `v0` (error `err`, cm/s) of `feature` against `grid`.
+fn grid_check(
+    grid: &[GridPoint],
+    feature: Feature,
+    axis: Axis,
+    v0: f64,
+    err: f64,
+) -> Option<GridCheck> {
+    let bracket = grid_bracket(grid, feature, axis)?;
+    let mut speeds: Vec<f64> = grid
+        .iter()
+        .filter(|g| !g.values.is_empty())
+        .map(|g| g.v0)
+        .collect();
+    speeds.sort_by(f64::total_cmp);
+    let j = speeds
+        .windows(2)
+        .position(|w| w[0] <= v0 && v0 < w[1])
+        .unwrap_or(speeds.len().saturating_sub(2));
+    let (gap_lo, gap_hi) = (speeds[j], speeds[j + 1]);
+    Some(GridCheck {
+        bracket,
+        gap_lo,
+        gap_hi,
+        outside_bracket: v0 < bracket.lo || v0 > bracket.hi,
+        coarse: err.is_finite() && gap_hi - gap_lo > 4.0 * err,
     })
 }
 
@@ -285,6 +423,9 @@ pub struct CriticalPoint {
     pub replicates: usize,
     /// Bootstrap replicates that failed (feature not bracketed).
     pub failed: usize,
+    /// How the estimate sits on the grid: the bracket of the grid extremum, the grid
+    /// interval around the estimate and the flags.
+    pub grid: GridCheck,
 }
 
 /// Groups runs by v0 (exactly equal speeds, as stored) into grid points of one
@@ -321,6 +462,13 @@ pub fn critical_point(
     }
     let grid = grid_of(runs, |r| method.value(r));
     let loc = locate(&grid, method.feature(), opts)?;
+    let check = grid_check(&grid, method.feature(), opts.axis, loc.v0, loc.v0_err).ok_or(
+        AnalysisError::TooFewPoints {
+            what: "critical point",
+            need: 4,
+            got: grid.len(),
+        },
+    )?;
     let s = theta_deg.to_radians().sin();
     Ok(CriticalPoint {
         method,
@@ -334,7 +482,22 @@ pub fn critical_point(
         grid_points: grid.len(),
         replicates: loc.replicates,
         failed: loc.failed,
+        grid: check,
     })
+}
+
+/// The grid extremum of `method` on the sweep `runs` at fixed (R, theta) and its
+/// bracket (see [`grid_bracket`]), whether or not the feature can be located.
+pub fn critical_bracket(
+    runs: &[CriticalRun],
+    method: CriticalMethod,
+    opts: &LocateOptions,
+) -> Option<GridBracket> {
+    grid_bracket(
+        &grid_of(runs, |r| method.value(r)),
+        method.feature(),
+        opts.axis,
+    )
 }
 
 #[cfg(test)]
@@ -450,6 +613,82 @@ mod tests {
             matches!(e, Err(AnalysisError::NotBracketed { .. })),
             "{e:?}"
         );
+    }
+
+    /// The demo's case (issue 15, item 19): a peak between two grid points 200 cm/s
+    /// apart, the grid maximum below it. The estimate is flagged as on a coarse grid
+    /// but inside the bracket; a fine grid around the same peak is not flagged.
+    #[test]
+    fn a_peak_in_a_wide_grid_gap_is_flagged_coarse() {
+        let runs_at = |speeds: &[f64]| -> Vec<CriticalRun> {
+            let mut rs = Resampler::new(3);
+            let mut runs = Vec::new();
+            for &v0 in speeds {
+                let z = (v0 / 580.0).ln() / 0.3;
+                for _ in 0..3 {
+                    runs.push(CriticalRun {
+                        v0,
+                        m_max: 0.0,
+                        m_2nd: 0.25 * (-0.5 * z * z).exp() + 0.02 * rs.normal(),
+                        m2_over_m1: 0.0,
+                    });
+                }
+            }
+            runs
+        };
+        let opts = LocateOptions::default();
+        let coarse = runs_at(&[300.0, 350.0, 400.0, 500.0, 700.0, 1000.0, 1500.0]);
+        let c = critical_point(&coarse, 90.0, CriticalMethod::SecondLargestPeak, &opts).unwrap();
+        let g = c.grid;
+        assert_eq!(g.bracket.extremum, 500.0, "{g:?}");
+        assert_eq!(
+            (g.bracket.lo, g.bracket.hi, g.bracket.edge),
+            (400.0, 700.0, None)
+        );
+        assert_eq!((g.gap_lo, g.gap_hi), (500.0, 700.0), "{c:?}");
+        assert!(!g.outside_bracket, "{c:?}");
+        assert!(g.coarse && g.flagged(), "{c:?}");
+        // A parabola's vertex can fall outside the bracket of the grid maximum.
+        assert!(
+            grid_check(
+                &grid_of(&coarse, |r| r.m_2nd),
+                Feature::Peak,
+                Axis::Log,
+                750.0,
+                1.0
+            )
+            .unwrap()
+            .outside_bracket
+        );
+        let fine: Vec<f64> = (0..=12).map(|i| 520.0 + 10.0 * f64::from(i)).collect();
+        let fine = runs_at(&[&[300.0, 400.0, 500.0][..], &fine, &[700.0, 1000.0]].concat());
+        let f = critical_point(&fine, 90.0, CriticalMethod::SecondLargestPeak, &opts).unwrap();
+        assert!(!f.grid.flagged(), "{f:?}");
+        // One seed: no error, so no judgement of the grid.
+        let one: Vec<CriticalRun> = coarse.iter().step_by(3).copied().collect();
+        let o = critical_point(&one, 90.0, CriticalMethod::SecondLargestPeak, &opts).unwrap();
+        assert!(o.v0_c_err.is_nan() && !o.grid.coarse, "{o:?}");
+    }
+
+    #[test]
+    fn a_bracket_at_the_edge_says_which() {
+        let runs = sweep(700.0, 0.0, 1);
+        let b = critical_bracket(
+            &runs,
+            CriticalMethod::SecondLargestPeak,
+            &LocateOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(b.edge, Some(Edge::High));
+        assert_eq!((b.extremum, b.lo, b.hi), (600.0, 550.0, 600.0));
+        let i = critical_bracket(
+            &sweep(231.0, 0.0, 9),
+            CriticalMethod::LargestInflection,
+            &LocateOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(i.edge, None);
+        assert!(i.lo < 231.0 && 231.0 < i.hi, "{i:?}");
     }
 
     #[test]

@@ -29,7 +29,10 @@ pub mod stats;
 pub mod vn_collapse;
 
 pub use collapse::{collapse, Collapse, CollapseGroup, CollapseOptions, ScalingForm};
-pub use critical::{critical_point, CriticalMethod, CriticalPoint, CriticalRun, LocateOptions};
+pub use critical::{
+    critical_bracket, critical_point, CriticalMethod, CriticalPoint, CriticalRun, Edge,
+    GridBracket, GridCheck, LocateOptions,
+};
 pub use curves::{curve_spread, CurvePoint, CurveSpread};
 pub use dataset::{by_velocity, CampaignData, Levels};
 pub use error::{AnalysisError, Result};

@@ -14,7 +14,9 @@ use std::path::Path;
 use super::error::{write_file, Result};
 use super::format::fmt_short;
 use super::pictures;
-use crate::analysis::{CampaignData, Fits, GroupFits, LogLinearFit, PointStats, SideFit, Stat};
+use crate::analysis::{
+    CampaignData, CriticalMethod, Fits, GroupFits, LogLinearFit, PointStats, SideFit, Stat,
+};
 use crate::chart::{write_svg, AxisScale, Plot, PlotError, PlotPoint, Series, SeriesStyle};
 use crate::sim::Params;
 use crate::store::campaign_results::JobDetail;
@@ -186,17 +188,44 @@ fn runs_of<'f>(groups: impl Iterator<Item = &'f GroupFits>) -> usize {
     groups.map(|g| g.runs.len()).sum()
 }
 
+/// A criterion's name in a legend.
+fn criterion_label(m: CriticalMethod) -> &'static str {
+    match m {
+        CriticalMethod::SecondLargestPeak => "m_2nd peak",
+        CriticalMethod::AverageMassPeak => "M2/M1 peak",
+        CriticalMethod::LargestInflection => "m_max inflection",
+    }
+}
+
 /// Every figure of the observables against the impact speed, per R.
 pub fn observable_figures(set: &mut FigureSet, data: &CampaignData, fits: &Fits) -> Result<()> {
     for radius in radii(fits) {
         let groups: Vec<&GroupFits> = fits.groups.iter().filter(|g| g.radius == radius).collect();
         let runs = runs_of(groups.iter().copied());
         let r = fmt_short(radius);
+        // The primary critical point (the fits' v_c) on the N_f and d plots.
         let mark = |mut plot: Plot, in_vn: bool| {
             for g in &groups {
                 if let Ok(c) = &g.primary {
                     let x = if in_vn { c.vn_c } else { c.v0_c };
                     plot = plot.marker(x, format!("v_c {}", theta_label(g.theta)));
+                }
+            }
+            plot
+        };
+        // Each criterion's own critical point on the plot of its observable.
+        let mark_by = |mut plot: Plot, methods: &[CriticalMethod], in_vn: bool| {
+            for g in &groups {
+                for (m, c) in &g.critical {
+                    let Ok(c) = c else { continue };
+                    if !methods.contains(m) {
+                        continue;
+                    }
+                    let x = if in_vn { c.vn_c } else { c.v0_c };
+                    plot = plot.marker(
+                        x,
+                        format!("v_c {}, {}", criterion_label(*m), theta_label(g.theta)),
+                    );
                 }
             }
             plot
@@ -226,9 +255,17 @@ pub fn observable_figures(set: &mut FigureSet, data: &CampaignData, fits: &Fits)
         set.plot(
             Section::Masses,
             format!("masses_vs_vn_R{}.svg", tag(radius)),
-            mark(plot, true),
+            mark_by(
+                plot,
+                &[
+                    CriticalMethod::SecondLargestPeak,
+                    CriticalMethod::LargestInflection,
+                ],
+                true,
+            ),
             "Mean m_max/m_tot and m_2nd/m_tot over seeds (error bars: standard error) \
-             against the normal speed; vertical lines: the primary critical point per angle."
+             against the normal speed; vertical lines: per angle the critical points of \
+             these curves, the m_2nd peak and the m_max inflection."
                 .into(),
             runs,
         )?;
@@ -258,9 +295,10 @@ pub fn observable_figures(set: &mut FigureSet, data: &CampaignData, fits: &Fits)
             set.plot(
                 Section::Masses,
                 format!("{stem}_R{}.svg", tag(radius)),
-                mark(plot, in_vn),
+                mark_by(plot, &[CriticalMethod::AverageMassPeak], in_vn),
                 "Mean average fragment mass M2/M1 (largest fragment left out), normalised by \
-                 m_tot, with standard errors; vertical lines: the primary critical point."
+                 m_tot, with standard errors; vertical lines: the M2/M1 peak (its critical \
+                 point)."
                     .into(),
                 runs,
             )?;
@@ -344,7 +382,8 @@ pub fn observable_figures(set: &mut FigureSet, data: &CampaignData, fits: &Fits)
                 mark(plot, true),
                 "Means over seeds with standard errors; solid lines: a ln(v_n/v_c) + c above \
                  the critical point, dashed: a straight line below it (fits over the \
-                 individual runs), each drawn within the range of the data."
+                 individual runs), each drawn within the range of the data; vertical \
+                 lines: the critical point the fits use."
                     .into(),
                 runs,
             )?;

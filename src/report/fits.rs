@@ -77,6 +77,18 @@ pub struct CriticalRow {
     pub specific_energy_c_err: Option<f64>,
     /// Runs of the (R, theta).
     pub runs: usize,
+    /// The grid extremum of the criterion: the grid maximum of a peak, the midpoint of
+    /// the steepest grid segment of the inflection (cm/s).
+    pub grid_extremum_v0: Option<f64>,
+    /// The bracket of the grid extremum: its neighbours on the curve (cm/s).
+    pub bracket_v0: Option<[f64; 2]>,
+    /// The grid interval v0_c lies in (cm/s).
+    pub gap_v0: Option<[f64; 2]>,
+    /// v0_c lies outside `bracket_v0`: the parabola extrapolated it.
+    pub outside_bracket: Option<bool>,
+    /// `gap_v0` is wider than four bootstrap errors: the grid is too coarse around
+    /// v0_c to resolve it.
+    pub coarse_grid: Option<bool>,
 }
 
 /// One side of a log/linear fit.
@@ -350,6 +362,11 @@ fn critical_row(g: &GroupFits, method: &'static str, c: Option<&CriticalPoint>) 
         specific_energy_c: c.map(|c| c.specific_energy_c),
         specific_energy_c_err: c.map(|c| c.specific_energy_c_err),
         runs: g.runs.len(),
+        grid_extremum_v0: c.map(|c| c.grid.bracket.extremum),
+        bracket_v0: c.map(|c| [c.grid.bracket.lo, c.grid.bracket.hi]),
+        gap_v0: c.map(|c| [c.grid.gap_lo, c.grid.gap_hi]),
+        outside_bracket: c.map(|c| c.grid.outside_bracket),
+        coarse_grid: c.map(|c| c.grid.coarse),
     }
 }
 

@@ -247,8 +247,13 @@ fn critical_points(w: &mut String, p: &ReportParts) {
          peak of mean m_2nd/m_tot (`m2nd_peak`), the peak of mean (M2/M1)/m_tot \
          (`m2_m1_peak`) and the steepest descent of mean m_max/m_tot (`mmax_inflection`); \
          errors: bootstrap over seeds; v_n,c = v0_c sin θ and the critical specific energy \
-         E0/m_tot_c = v0_c²/2 follow from it. The fits below use the first criterion that \
-         could be located (in this order):\n"
+         E0/m_tot_c = v0_c²/2 follow from it. Each estimate is checked against its grid: \
+         the note says when it lies outside the bracket of the grid extremum (the grid \
+         points either side of the grid maximum of a peak, or of the steepest grid segment \
+         of the inflection), so that the parabola extrapolated it, and when the grid \
+         interval it lies in is wider than four errors, so that the grid is too coarse \
+         around it (`outside_bracket` and `coarse_grid` in `fits.json`). The fits below use \
+         the first criterion that could be located (in this order):\n"
     );
     for g in &p.fits.groups {
         let which = match &g.primary {

@@ -10,8 +10,8 @@ use std::fmt::Write;
 use super::fits::MS;
 use super::format::{csv_field, fmt_est, fmt_num, md_escape};
 use crate::analysis::{
-    collapse_of, CampaignData, Estimate, Fits, GroupFits, LogLinearFit, Missing, PointStats,
-    SideFit, Stat, VnCollapse,
+    collapse_of, CampaignData, CriticalMethod, CriticalPoint, Estimate, Fits, GroupFits,
+    LogLinearFit, Missing, PointStats, SideFit, Stat, VnCollapse,
 };
 use crate::store::campaign_results::GridStatus;
 
@@ -262,6 +262,43 @@ fn reason(e: &dyn std::fmt::Display) -> Cell {
     Cell::Text(format!("missing: {e}"))
 }
 
+/// The note of a located critical point: no error (one seed), and the grid flags
+/// (issue 15, item 19).
+pub fn critical_note(c: &CriticalPoint) -> String {
+    let mut notes = Vec::new();
+    if c.v0_c_err.is_nan() {
+        notes.push("no error: a grid point has a single seed".to_string());
+    }
+    let g = &c.grid;
+    let b = &g.bracket;
+    let extremum = match c.method {
+        CriticalMethod::LargestInflection => "the steepest grid segment",
+        _ => "the grid maximum",
+    };
+    if g.outside_bracket {
+        notes.push(format!(
+            "outside the bracket {}-{} cm/s of {extremum} ({} cm/s): extrapolated",
+            speed(b.lo),
+            speed(b.hi),
+            speed(b.extremum)
+        ));
+    }
+    if g.coarse {
+        notes.push(format!(
+            "grid too coarse: v0_c lies in the {} cm/s gap {}-{} cm/s, wider than 4 errors",
+            speed(g.gap_hi - g.gap_lo),
+            speed(g.gap_lo),
+            speed(g.gap_hi)
+        ));
+    }
+    notes.join("; ")
+}
+
+/// A speed in cm/s for a note, to 1 cm/s.
+fn speed(x: f64) -> String {
+    format!("{x:.0}")
+}
+
 /// Critical points by each criterion.
 pub fn critical_table(fits: &Fits) -> Table {
     let mut t = Table::new(
@@ -291,11 +328,7 @@ pub fn critical_table(fits: &Fits) -> Table {
                     Cell::Est(c.vn_c, Some(c.vn_c_err)),
                     Cell::Est(c.specific_energy_c, Some(c.specific_energy_c_err)),
                     Cell::Int(c.runs as i64),
-                    Cell::Text(if c.v0_c_err.is_nan() {
-                        "no error: a grid point has a single seed".into()
-                    } else {
-                        String::new()
-                    }),
+                    Cell::Text(critical_note(c)),
                 ],
                 Err(e) => vec![
                     Cell::Missing,

@@ -152,7 +152,7 @@ pub struct RunResult {
     /// Time of the largest plate force, s.
     pub t_plate_force_max: f64,
     /// Time of the first contact with the plate, s.
-    pub t_contact: f64,
+    pub t_first_contact: f64,
     /// Number of time steps.
     pub steps: u64,
     /// Time step, s.

@@ -1011,7 +1011,7 @@ pub fn simulate_frames(
     let mut snap_times: Vec<f64> = opts.snapshots.clone();
     snap_times.sort_by(f64::total_cmp);
     let mut next_snap = 0;
-    let mut t_contact: Option<f64> = None;
+    let mut t_first_contact: Option<f64> = None;
     let (mut f_max, mut t_f_max) = (0.0, 0.0);
     let mut ek_mark = (0.0, w.kinetic_energy());
     let sample = |w: &World| Sample {
@@ -1032,8 +1032,8 @@ pub fn simulate_frames(
             f_max = w.plate_force;
             t_f_max = w.t;
         }
-        if t_contact.is_none() && w.touching {
-            t_contact = Some(w.t);
+        if t_first_contact.is_none() && w.touching {
+            t_first_contact = Some(w.t);
             ek_mark = (w.t, w.kinetic_energy());
         }
         while next_snap < snap_times.len() && w.t >= snap_times[next_snap] {
@@ -1064,7 +1064,7 @@ pub fn simulate_frames(
         if w.t >= max_time {
             break StopReason::MaxTime;
         }
-        let Some(tc) = t_contact else { continue };
+        let Some(tc) = t_first_contact else { continue };
         let last_break = w.breaks.last().map_or(tc, |b| b.t.max(tc));
         if w.t - last_break < quiet {
             continue;
@@ -1130,7 +1130,7 @@ pub fn simulate_frames(
         e_broken: w.e_broken,
         plate_force_max: f_max,
         t_plate_force_max: t_f_max,
-        t_contact: t_contact.unwrap_or(0.0),
+        t_first_contact: t_first_contact.unwrap_or(0.0),
         steps: w.step,
         dt: w.dt,
         t_end: w.t,

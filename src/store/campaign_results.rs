@@ -584,8 +584,9 @@ pub(crate) mod testdb {
     /// A fresh in-memory database with the schema.
     pub fn empty() -> Connection {
         let conn = Connection::open_in_memory().unwrap();
-        conn.execute_batch(include_str!("../../migrations/0001_initial.sql"))
-            .unwrap();
+        for sql in crate::store::db::MIGRATIONS.iter() {
+            conn.execute_batch(sql).unwrap();
+        }
         conn
     }
 
@@ -631,7 +632,7 @@ pub(crate) mod testdb {
             conn.execute(
                 "INSERT INTO runs (key, model_version, n_polygons, n_beams, n_broken, damage_ratio,
                      n_fragments, m_total, m_max, m_2nd, moment_1, moment_2, m_avg, e0,
-                     e_kinetic_final, e_broken, plate_force_max, t_plate_force_max, t_contact,
+                     e_kinetic_final, e_broken, plate_force_max, t_plate_force_max, t_first_contact,
                      steps, dt, t_end, stop_reason, wall_seconds, polygon_steps_per_second)
                  VALUES (?1, 1, 100, 200, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10,
                                           ?11, ?12, 0, ?13, 0.001, 0, 1000, 1e-6, 0.01,

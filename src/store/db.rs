@@ -3,8 +3,9 @@
 //! (guarded by `PRAGMA user_version`, in one immediate transaction). Migrations are the
 //! files `migrations/NNNN_name.sql`, embedded at build time. A database whose schema
 //! is newer than this binary is refused before anything in it changes; a new database
-//! appears complete or not at all (see [`Store::open`]); a read-only open never writes
-//! and falls back to `immutable=1` where SQLite cannot create the WAL index.
+//! appears complete or not at all (see [`Store::open`]); a read-only open never writes,
+//! falls back to `immutable=1` where SQLite cannot create the WAL index, and reads a
+//! database of an older schema from a migrated temporary copy ([`MigratedCopy`]).
 
 use std::path::{Path, PathBuf};
 use std::sync::LazyLock;
@@ -17,7 +18,7 @@ use thiserror::Error;
 static MIGRATIONS_DIR: Dir<'static> = include_dir!("$CARGO_MANIFEST_DIR/migrations");
 
 /// The embedded migrations, in file-name order.
-static MIGRATIONS: LazyLock<Vec<&'static str>> = LazyLock::new(|| {
+pub(crate) static MIGRATIONS: LazyLock<Vec<&'static str>> = LazyLock::new(|| {
     let mut files: Vec<_> = MIGRATIONS_DIR
         .files()
         .filter(|f| f.path().extension().is_some_and(|e| e == "sql"))
@@ -93,6 +94,16 @@ pub enum StoreError {
         /// This binary's schema version.
         supported: usize,
     },
+    /// A read-only open of an older schema whose migrated copy could not be made.
+    #[error("{path}: schema version {found} is older than this binary's; reading it needs a migrated copy, which failed: {reason}")]
+    ReadCopy {
+        /// The database.
+        path: String,
+        /// Its `user_version`.
+        found: usize,
+        /// Why the copy failed.
+        reason: String,
+    },
     /// A read-only open of a file that does not exist.
     #[error("{0}: no such database (`shatter run SPEC` creates it)")]
     Missing(String),
@@ -124,6 +135,69 @@ pub struct Store {
     pub(crate) conn: Connection,
     path: PathBuf,
     note: Option<String>,
+    /// For a read-only open of an older schema: the migrated copy the connection
+    /// reads (removed when the store is dropped).
+    copy: Option<MigratedCopy>,
+}
+
+/// A copy of a database of an older schema, migrated to this binary's, in a new
+/// temporary folder that is removed when this is dropped. The copy is made with
+/// `VACUUM INTO` (which reads the `-wal` too, and writes nothing to the source).
+pub(crate) struct MigratedCopy {
+    path: PathBuf,
+    dir: PathBuf,
+}
+
+impl MigratedCopy {
+    /// Copies and migrates `source` (read `immutable=1` where `immutable`); the error
+    /// says why in words.
+    pub(crate) fn new(source: &Path, immutable: bool) -> Result<MigratedCopy, String> {
+        let nanos = SystemTime::now()
+            .duration_since(UNIX_EPOCH)
+            .map_or(0, |d| d.subsec_nanos());
+        let dir =
+            std::env::temp_dir().join(format!("shatter-migrated-{}-{nanos}", std::process::id()));
+        std::fs::create_dir_all(&dir).map_err(|e| {
+            format!(
+                "cannot make a folder for a migrated copy ({}): {e}",
+                dir.display()
+            )
+        })?;
+        let copy = MigratedCopy {
+            path: dir.join("copy.sqlite"),
+            dir,
+        };
+        let fail = |what: &str, e: &dyn std::fmt::Display| format!("{what}: {e}");
+        {
+            // Read-only, but without `query_only`, which VACUUM INTO needs.
+            let flags = OpenFlags::SQLITE_OPEN_READ_ONLY
+                | OpenFlags::SQLITE_OPEN_NO_MUTEX
+                | OpenFlags::SQLITE_OPEN_URI;
+            let mut uri = file_uri(source);
+            if immutable {
+                uri.push_str("?immutable=1");
+            }
+            let conn = Connection::open_with_flags(uri, flags)
+                .map_err(|e| fail("opening it to copy", &e))?;
+            conn.busy_timeout(BUSY_TIMEOUT)
+                .map_err(|e| fail("opening it to copy", &e))?;
+            conn.execute("VACUUM INTO ?1", [copy.path.to_string_lossy().as_ref()])
+                .map_err(|e| fail("copying it to a temporary file", &e))?;
+        }
+        Store::open(&copy.path).map_err(|e| fail("migrating a temporary copy", &e))?;
+        Ok(copy)
+    }
+
+    /// The migrated copy.
+    pub(crate) fn path(&self) -> &Path {
+        &self.path
+    }
+}
+
+impl Drop for MigratedCopy {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
 }
 
 /// The `user_version` of an open connection.
@@ -193,6 +267,7 @@ impl Store {
             conn,
             path: path.to_path_buf(),
             note: None,
+            copy: None,
         })
     }
 
@@ -234,10 +309,11 @@ impl Store {
             }
             Err(e) => return Err(opened(e)),
         };
-        let store = Store {
+        let mut store = Store {
             conn,
             path: path.to_path_buf(),
             note,
+            copy: None,
         };
         let started = Instant::now();
         let found = loop {
@@ -259,13 +335,42 @@ impl Store {
             });
         }
         if found < *SCHEMA_VERSION {
-            return Err(StoreError::TooOld {
-                path: name,
-                found,
-                supported: *SCHEMA_VERSION,
+            if found == 0 {
+                return Err(StoreError::TooOld {
+                    path: name,
+                    found,
+                    supported: *SCHEMA_VERSION,
+                });
+            }
+            // An older schema (a committed result file, say): read a migrated copy,
+            // and leave the file as it is.
+            let immutable = store.note.is_some();
+            let copy =
+                MigratedCopy::new(path, immutable).map_err(|reason| StoreError::ReadCopy {
+                    path: name.clone(),
+                    found,
+                    reason,
+                })?;
+            store.conn = open_ro(copy.path(), false).map_err(opened)?;
+            let note = format!(
+                "{name}: schema version {found} (this binary's is {}): read from a migrated \
+                 temporary copy; the file is unchanged (`shatter run` or `shatter merge` \
+                 into it upgrades it)",
+                *SCHEMA_VERSION
+            );
+            store.note = Some(match store.note.take() {
+                Some(n) => format!("{n}; {note}"),
+                None => note,
             });
+            store.copy = Some(copy);
         }
         Ok(store)
+    }
+
+    /// The file the connection reads: the database, or for a read-only open of an
+    /// older schema its migrated copy.
+    pub(crate) fn read_path(&self) -> &Path {
+        self.copy.as_ref().map_or(&self.path, |c| c.path())
     }
 
     /// The connection (for queries).
@@ -678,6 +783,119 @@ mod tests {
         }
         let fk: Vec<String> = dump(&s.conn, "PRAGMA foreign_key_check");
         assert!(fk.is_empty(), "{fk:?}");
+    }
+
+    #[test]
+    fn every_column_of_every_table_and_view_has_a_unit() {
+        let dir = tempfile::tempdir().unwrap();
+        let s = Store::open(&dir.path().join("s.sqlite")).unwrap();
+        let objects = dump_rows(
+            &s.conn,
+            "SELECT name FROM sqlite_master WHERE type IN ('table', 'view')
+             AND name NOT LIKE 'sqlite_%' ORDER BY name",
+        );
+        assert!(objects.len() >= 14, "{objects:?}");
+        let names = |sql: &str, arg: &str| -> Vec<String> {
+            let mut stmt = s.conn.prepare(sql).unwrap();
+            let mut v: Vec<String> = stmt
+                .query_map([arg], |r| r.get::<_, String>(0))
+                .unwrap()
+                .map(Result::unwrap)
+                .collect();
+            v.sort();
+            v
+        };
+        let tables = names(
+            "SELECT name FROM sqlite_master WHERE type IN ('table', 'view')
+             AND name NOT LIKE 'sqlite_%' AND ?1 = ?1",
+            "",
+        );
+        for t in &tables {
+            let have = names("SELECT name FROM pragma_table_info(?1)", t);
+            let documented = names("SELECT name FROM columns WHERE tbl = ?1", t);
+            assert_eq!(have, documented, "columns of {t}");
+        }
+        let documented_tables = names("SELECT DISTINCT tbl FROM columns WHERE ?1 = ?1", "");
+        assert_eq!(
+            documented_tables, tables,
+            "no rows for tables that do not exist"
+        );
+        let blank: i64 = s
+            .conn
+            .query_row(
+                "SELECT count(*) FROM columns WHERE unit = '' OR description = ''",
+                [],
+                |r| r.get(0),
+            )
+            .unwrap();
+        assert_eq!(blank, 0);
+        // The model parameters have the units that `shatter params` prints.
+        for d in crate::sim::PARAM_DOCS {
+            let unit: String = s
+                .conn
+                .query_row(
+                    "SELECT unit FROM columns WHERE tbl = 'job_params' AND name = ?1",
+                    [d.key],
+                    |r| r.get(0),
+                )
+                .unwrap();
+            assert_eq!(unit, d.unit, "job_params.{}", d.key);
+        }
+        // The observables of `runs` that `RunResult` documents in CGS carry its unit.
+        let unit = |t: &str, c: &str| -> String {
+            s.conn
+                .query_row(
+                    "SELECT unit FROM columns WHERE tbl = ?1 AND name = ?2",
+                    [t, c],
+                    |r| r.get(0),
+                )
+                .unwrap()
+        };
+        assert_eq!(unit("runs", "t_first_contact"), "s");
+        assert_eq!(unit("runs", "plate_force_max"), "dyn");
+        assert_eq!(unit("campaign_points", "specific_energy"), "erg/g");
+    }
+
+    #[test]
+    fn migration_4_renames_t_contact_and_keeps_the_value() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("v3.sqlite");
+        {
+            let c = Connection::open(&path).unwrap();
+            for sql in &MIGRATIONS[..3] {
+                c.execute_batch(sql).unwrap();
+            }
+            c.pragma_update(None, "user_version", 3).unwrap();
+            c.execute(
+                "INSERT INTO jobs (key, model_version, radius, v0, theta, seed, vn,
+                     params_json, status, created_at)
+                 VALUES ('a', 1, 3, 100, 90, 1, 100, '{}', 'done', '')",
+                [],
+            )
+            .unwrap();
+            c.execute(
+                "INSERT INTO runs (key, model_version, n_polygons, n_beams, n_broken,
+                     damage_ratio, n_fragments, m_total, m_max, m_2nd, moment_1, moment_2,
+                     m_avg, e0, e_kinetic_final, e_broken, plate_force_max,
+                     t_plate_force_max, t_contact, steps, dt, t_end, stop_reason,
+                     wall_seconds, polygon_steps_per_second)
+                 VALUES ('a', 1, 10, 20, 1, 0.05, 2, 50, 40, 10, 1, 2, 2, 5, 1, 0.5, 3,
+                     1e-4, 1.25e-5, 100, 1e-6, 1e-4, 'settled', 0.1, 1e5)",
+                [],
+            )
+            .unwrap();
+        }
+        let s = Store::open(&path).unwrap();
+        let t: f64 = s
+            .conn
+            .query_row(
+                "SELECT t_first_contact FROM run_points WHERE key = 'a'",
+                [],
+                |r| r.get(0),
+            )
+            .unwrap();
+        assert_eq!(t, 1.25e-5);
+        assert!(s.conn.prepare("SELECT t_contact FROM runs").is_err());
     }
 
     #[test]

@@ -46,7 +46,7 @@ impl Store {
                 path: self.path_str(),
             });
         }
-        let result = export_into(self.path(), name, out);
+        let result = export_into(self.read_path(), name, out);
         if result.is_err() {
             for suffix in ["", "-wal", "-shm"] {
                 let mut p = out.as_os_str().to_owned();

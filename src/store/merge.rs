@@ -23,8 +23,11 @@
 //! are not linked to a campaign that the target holds with jobs of another version.
 //! Merging the same shard again changes nothing.
 //!
-//! A shard is refused, before anything is written, when it has another schema
-//! version; when it is damaged (`PRAGMA quick_check` fails,
+//! A shard of an older schema version is read from a migrated copy: it is copied
+//! (`VACUUM INTO`, which reads its `-wal` too) into a temporary folder, the copy is
+//! migrated as `shatter run` would migrate it, and the copy is merged; the shard
+//! itself is not changed. A shard is refused, before anything is written, when it has
+//! a newer schema version (or none); when it is damaged (`PRAGMA quick_check` fails,
 //! a job's parameter columns or key disagree with its `params_json`, or a run's
 //! `fragments`, `breaks` or `series` rows are not as many as the run itself says); or
 //! when a job done on both sides has different results (observables, fragments,
@@ -38,7 +41,7 @@ use rusqlite::types::ValueRef;
 use rusqlite::{params, Connection, OptionalExtension, Transaction};
 use thiserror::Error;
 
-use super::db::{open_ro, read_immutable, Store, StoreError, SCHEMA_VERSION};
+use super::db::{open_ro, read_immutable, MigratedCopy, Store, StoreError, SCHEMA_VERSION};
 use crate::campaign::job_key_of_version;
 use crate::sim::Params;
 
@@ -197,7 +200,8 @@ impl Store {
             path: name.clone(),
             source,
         };
-        let conn = open_ro(shard, immutable).map_err(sql)?;
+        let source = ShardSource::new(shard, &name, immutable)?;
+        let conn = open_ro(&source.path, source.immutable).map_err(sql)?;
         check_version(&conn, "main", &name)?;
         check_contents(&conn, "main", &name)
     }
@@ -214,10 +218,11 @@ impl Store {
             path: name.clone(),
             source,
         };
-        let uri = if immutable {
-            format!("{}?mode=ro&immutable=1", super::db::file_uri(shard))
+        let source = ShardSource::new(shard, &name, immutable)?;
+        let uri = if source.immutable {
+            format!("{}?mode=ro&immutable=1", super::db::file_uri(&source.path))
         } else {
-            shard_uri(shard)
+            shard_uri(&source.path)
         };
         self.conn
             .execute(&format!("ATTACH DATABASE ?1 AS {SHARD}"), [uri])
@@ -251,6 +256,55 @@ impl Store {
         let counts = merge_in(&tx, name, &target)?;
         tx.commit().map_err(sql)?;
         Ok(counts)
+    }
+}
+
+/// Where a shard is read from: the file itself, or for a shard of an older schema
+/// version a migrated copy in a temporary folder ([`MigratedCopy`]).
+struct ShardSource {
+    /// The file to read.
+    path: PathBuf,
+    /// Whether it must be read `immutable=1`.
+    immutable: bool,
+    /// The migrated copy that `path` names, if it is one (removed with this).
+    _copy: Option<MigratedCopy>,
+}
+
+impl ShardSource {
+    /// The shard `shard` (named `name` in messages) as it can be merged: itself when
+    /// its schema is this binary's; a migrated copy when it is older (1 or more); an
+    /// error when it is newer or has none.
+    fn new(shard: &Path, name: &str, immutable: bool) -> Result<ShardSource, MergeError> {
+        let sql = |source| MergeError::Sqlite {
+            path: name.to_string(),
+            source,
+        };
+        let found = {
+            let conn = open_ro(shard, immutable).map_err(sql)?;
+            let v: i64 = conn
+                .query_row("PRAGMA user_version", [], |r| r.get(0))
+                .map_err(sql)?;
+            v.max(0) as usize
+        };
+        let itself = ShardSource {
+            path: shard.to_path_buf(),
+            immutable,
+            _copy: None,
+        };
+        if found == 0 || found >= *SCHEMA_VERSION {
+            // This schema; or one check_version refuses with its message.
+            return Ok(itself);
+        }
+        let copy =
+            MigratedCopy::new(shard, immutable).map_err(|detail| MergeError::Unreadable {
+                path: name.to_string(),
+                detail: format!("schema version {found}: {detail}"),
+            })?;
+        Ok(ShardSource {
+            path: copy.path().to_path_buf(),
+            immutable: false,
+            _copy: Some(copy),
+        })
     }
 }
 

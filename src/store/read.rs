@@ -403,12 +403,12 @@ mod tests {
             "{compared} columns compared"
         );
         // The observables are distinct numbers, so a swap of two columns shows; but
-        // for `t_contact`, the first contact, which is one step (= `dt`) after the
+        // for `t_first_contact`, the first contact, which is one step (= `dt`) after the
         // start, as the disc starts a hair above the plate.
         let mut values: Vec<u64> = run
             .run
             .iter()
-            .filter(|(c, _)| json.get(c.as_str()).is_some() && c.as_str() != "t_contact")
+            .filter(|(c, _)| json.get(c.as_str()).is_some() && c.as_str() != "t_first_contact")
             .filter_map(|(_, v)| v.as_f64().map(f64::to_bits))
             .collect();
         let n = values.len();

@@ -46,7 +46,7 @@ run_columns!(
     e_broken,
     plate_force_max,
     t_plate_force_max,
-    t_contact,
+    t_first_contact,
     steps,
     dt,
     t_end,
@@ -232,7 +232,7 @@ pub(crate) fn fake_result(p: &crate::sim::Params) -> RunResult {
         e_broken: 0.5,
         plate_force_max: 3.0,
         t_plate_force_max: 1e-4,
-        t_contact: 1e-5,
+        t_first_contact: 1e-5,
         // Five samples, as the simulator takes them: step 0, then every series_every.
         steps: 4 * u64::from(p.series_every),
         dt: 1e-6,

@@ -26,7 +26,7 @@ fn thread_count_does_not_change_results() {
     ]);
     let observables = "n_polygons, n_beams, n_broken, damage_ratio, n_fragments, m_total, m_max, m_2nd, \
         moment_1, moment_2, m_avg, e0, e_kinetic_final, e_broken, plate_force_max, t_plate_force_max, \
-        t_contact, steps, dt, t_end, stop_reason";
+        t_first_contact, steps, dt, t_end, stop_reason";
     let queries = [
         format!("SELECT key, {observables} FROM runs ORDER BY key"),
         "SELECT * FROM fragments ORDER BY key, idx".to_string(),
