@@ -30,6 +30,9 @@ pub struct GridPoint {
     pub v0: f64,
     /// One value per seed (any unit; the location does not depend on it).
     pub values: Vec<f64>,
+    /// Whether refinement added this velocity to the sweep's own grid (see
+    /// [`locate`]).
+    pub refined: bool,
 }
 
 /// What to locate on a curve.
@@ -132,13 +135,14 @@ pub fn locate(grid: &[GridPoint], feature: Feature, opts: &LocateOptions) -> Res
         .iter()
         .map(|g| mean(&g.values).unwrap_or(0.0))
         .collect();
-    let best = locate_on_curve(&u, &means, feature, opts.window)?;
+    let refined: Vec<bool> = grid.iter().map(|g| g.refined).collect();
+    let best = locate_on_curve(&u, &means, &refined, feature, opts.window)?;
     let spread = bootstrap(opts.bootstrap, opts.seed, |rs: &mut Resampler| {
         let m: Vec<f64> = grid
             .iter()
             .map(|g| mean(&rs.resample(&g.values)).unwrap_or(0.0))
             .collect();
-        locate_on_curve(&u, &m, feature, opts.window)
+        locate_on_curve(&u, &m, &refined, feature, opts.window)
             .ok()
             .map(|t| vec![to_v0(t)])
     })?;
@@ -284,8 +288,19 @@ fn grid_check(
     })
 }
 
-/// Locates the feature on one curve `y(u)` (u sorted ascending); returns u.
-fn locate_on_curve(u: &[f64], y: &[f64], feature: Feature, window: usize) -> Result<f64> {
+/// Locates the feature on one curve `y(u)` (u sorted ascending); returns u. Where
+/// refinement added points (`refined`), the window keeps the span of `window` points
+/// of the sweep's own grid and takes in every point inside it ([`refined_location`]).
+fn locate_on_curve(
+    u: &[f64],
+    y: &[f64],
+    refined: &[bool],
+    feature: Feature,
+    window: usize,
+) -> Result<f64> {
+    if refined.iter().any(|&r| r) && refined.iter().filter(|&&r| !r).count() >= 4 {
+        return refined_location(u, y, refined, feature, window);
+    }
     match feature {
         Feature::Peak => vertex_near_extremum(u, y, window, true),
         Feature::SteepestDescent => {
@@ -298,6 +313,114 @@ fn locate_on_curve(u: &[f64], y: &[f64], feature: Feature, window: usize) -> Res
             vertex_near_extremum(&mid, &slope, window, false)
         }
     }
+}
+
+/// Own-grid points (a peak) or segments (the inflection) whose span is the window of
+/// a refined curve.
+const REFINED_WINDOW: usize = 3;
+
+/// The feature on a curve that refinement made denser: the window is the span of the
+/// `window` points of the sweep's own grid (the points not `refined`) around the
+/// extremum, as without refinement, and every point inside it enters the fit, so that
+/// refined points add data to the same window instead of narrowing it. A peak is the
+/// vertex of the least-squares parabola through them; the inflection, where a slope
+/// between close noisy points would be noise, is the inflection of a least-squares
+/// cubic over the span of the `window` own-grid segments around the steepest one.
+fn refined_location(
+    u: &[f64],
+    y: &[f64],
+    refined: &[bool],
+    feature: Feature,
+    window: usize,
+) -> Result<f64> {
+    let what = "critical point";
+    let own: Vec<usize> = (0..u.len()).filter(|&i| !refined[i]).collect();
+    let n = own.len();
+    let (lo, hi) = match feature {
+        Feature::Peak => {
+            // The extremum among all points; the window of own points around it.
+            let i = (0..u.len())
+                .max_by(|&a, &b| y[a].total_cmp(&y[b]))
+                .expect("non-empty curve");
+            if i == 0 || i == u.len() - 1 {
+                return Err(AnalysisError::NotBracketed {
+                    what,
+                    reason: format!(
+                        "the maximum is at the {} grid point",
+                        if i == 0 { "first" } else { "last" }
+                    ),
+                });
+            }
+            let p = own.partition_point(|&j| u[j] < u[i]);
+            let k = REFINED_WINDOW.min(window).min(n);
+            let start = p.saturating_sub(k / 2).min(n - k);
+            (u[own[start]], u[own[start + k - 1]])
+        }
+        Feature::SteepestDescent => {
+            // The steepest segment of the own grid; the span of the window of own
+            // segments around it.
+            let slope: Vec<f64> = own
+                .windows(2)
+                .map(|w| (y[w[1]] - y[w[0]]) / (u[w[1]] - u[w[0]]))
+                .collect();
+            let m = slope.len();
+            let i = (0..m)
+                .min_by(|&a, &b| slope[a].total_cmp(&slope[b]))
+                .expect("non-empty curve");
+            if i == 0 || i == m - 1 {
+                return Err(AnalysisError::NotBracketed {
+                    what,
+                    reason: format!(
+                        "the steepest slope is at the {} grid point",
+                        if i == 0 { "first" } else { "last" }
+                    ),
+                });
+            }
+            let k = REFINED_WINDOW.min(window).min(m);
+            let start = i.saturating_sub(k / 2).min(m - k);
+            (u[own[start]], u[own[start + k]])
+        }
+    };
+    let sel: Vec<usize> = (0..u.len()).filter(|&j| u[j] >= lo && u[j] <= hi).collect();
+    let us: Vec<f64> = sel.iter().map(|&j| u[j]).collect();
+    let ys: Vec<f64> = sel.iter().map(|&j| y[j]).collect();
+    let (t, kind) = match feature {
+        Feature::Peak => {
+            let p = polyfit(&us, &ys, 2)?;
+            let c2 = p.coeffs[2];
+            if c2 >= 0.0 {
+                return Err(AnalysisError::NotBracketed {
+                    what,
+                    reason: "the local parabola around the maximum has no maximum".into(),
+                });
+            }
+            (p.x_ref - p.coeffs[1] / (2.0 * c2), "maximum")
+        }
+        Feature::SteepestDescent => {
+            let p = polyfit(&us, &ys, 3)?;
+            let (c2, c3) = (p.coeffs[2], p.coeffs[3]);
+            // The slope c1 + 2 c2 t + 3 c3 t^2 has its minimum where c3 > 0.
+            let t = p.x_ref - c2 / (3.0 * c3);
+            let slope = p.coeffs[1] + 2.0 * c2 * (t - p.x_ref) + 3.0 * c3 * (t - p.x_ref).powi(2);
+            if c3 <= 0.0 || slope >= 0.0 {
+                return Err(AnalysisError::NotBracketed {
+                    what,
+                    reason: "the local cubic has no steepest descent".into(),
+                });
+            }
+            (t, "steepest descent")
+        }
+    };
+    if t < lo || t > hi {
+        return Err(AnalysisError::NotBracketed {
+            what,
+            reason: format!(
+                "the local fit's {kind} falls outside its window of {} points",
+                sel.len()
+            ),
+        });
+    }
+    Ok(t)
 }
 
 /// Vertex of the parabola through the `window` points around the largest (`max`) or
@@ -352,6 +475,8 @@ pub struct CriticalRun {
     pub m_2nd: f64,
     /// Average fragment mass M2/M1 (same unit as `m_max`).
     pub m2_over_m1: f64,
+    /// Whether refinement added its velocity to the sweep's own grid.
+    pub refined: bool,
 }
 
 /// The paper's three criteria for the critical point.
@@ -440,6 +565,7 @@ pub fn grid_of(runs: &[CriticalRun], value: impl Fn(&CriticalRun) -> f64) -> Vec
             _ => grid.push(GridPoint {
                 v0: r.v0,
                 values: vec![value(r)],
+                refined: r.refined,
             }),
         }
     }
@@ -522,6 +648,7 @@ mod tests {
                     m_max,
                     m_2nd,
                     m2_over_m1: m2,
+                    refined: false,
                 });
             }
         }
@@ -582,6 +709,7 @@ mod tests {
                     m_max: 0.0,
                     m_2nd: 1.0 - ((v0 - 437.0) / 300.0).powi(2),
                     m2_over_m1: 0.0,
+                    refined: false,
                 }
             })
             .collect();
@@ -631,6 +759,7 @@ mod tests {
                         m_max: 0.0,
                         m_2nd: 0.25 * (-0.5 * z * z).exp() + 0.02 * rs.normal(),
                         m2_over_m1: 0.0,
+                        refined: false,
                     });
                 }
             }

@@ -56,6 +56,9 @@ pub struct GroupFits {
     pub damage: Estimate<LogLinearFit>,
     /// tau per velocity (empty when there is no critical point).
     pub tau: Vec<TauAt>,
+    /// Rounds of refinement whose velocities the group's runs include (0: the
+    /// spec's own grid only).
+    pub rounds: u32,
 }
 
 pub(crate) fn fit_group(
@@ -74,6 +77,7 @@ pub(crate) fn fit_group(
             m_max: r.m_max / r.m_total,
             m_2nd: r.m_2nd / r.m_total,
             m2_over_m1: r.m_avg / r.m_total,
+            refined: r.round > 0,
         })
         .collect();
     let locate = LocateOptions {
@@ -119,7 +123,9 @@ pub(crate) fn fit_group(
         Ok(c) => fit_taus(data, &idx, c.v0_c, unit_mass, opts),
         Err(_) => Vec::new(),
     };
+    let rounds = runs.iter().map(|r| r.round).max().unwrap_or(0).max(0) as u32;
     GroupFits {
+        rounds,
         radius,
         theta,
         runs: idx,

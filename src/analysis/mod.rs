@@ -4,7 +4,7 @@
 //! them over the dataset of a campaign ([`dataset`], [`seeds`]): the fits of each
 //! (R, theta) group ([`group_fits`]), the velocity scaling ([`scaling`]), the collapse
 //! onto v_n ([`vn_collapse`]) and the plate timing ([`plate_timing`]), all gathered in
-//! [`Fits`]. Why an estimate is missing is a typed reason ([`Missing`]); the report
+//! [`Fits`]; [`refine`] chooses the velocities that adaptive refinement adds. Why an estimate is missing is a typed reason ([`Missing`]); the report
 //! words it. Pure computation: no SQL, no files; every estimate carries an
 //! uncertainty and all randomness is seeded.
 
@@ -23,6 +23,7 @@ pub mod plate_timing;
 pub mod powerlaw;
 #[cfg(test)]
 mod powerlaw_crosscheck;
+pub mod refine;
 pub mod scaling;
 pub mod seeds;
 pub mod stats;

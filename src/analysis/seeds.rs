@@ -85,6 +85,8 @@ pub struct PointStats {
     pub e_kinetic: Stat,
     /// Plate force peak (dyn per cm of thickness).
     pub plate_force: Stat,
+    /// The refinement round that added the velocity (0: the spec's own grid).
+    pub round: i64,
 }
 
 impl PointStats {
@@ -105,6 +107,7 @@ impl PointStats {
             damage: stat(|r| r.damage_ratio),
             e_kinetic: stat(|r| r.e_kinetic_over_e0),
             plate_force: stat(|r| r.plate_force_max),
+            round: at.iter().map(|r| r.round).max().unwrap_or(0),
         }
     }
 }

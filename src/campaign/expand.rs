@@ -4,10 +4,13 @@
 
 use std::path::Path;
 
+use std::collections::HashSet;
+
 use serde_json::{Map, Value};
 
 use super::check::tidy;
 use super::key::KeyTemplate;
+use super::refined::Refinement;
 use super::spec::{Spec, SpecError, Velocity};
 use crate::sim::{Params, SimError, IMPACT_KEYS};
 
@@ -18,6 +21,8 @@ pub struct Job {
     pub key: String,
     /// Every parameter.
     pub params: Params,
+    /// The refinement round that added its velocity (0: the spec's own grid).
+    pub round: u32,
 }
 
 /// A spec with its jobs, ready to be registered in the store.
@@ -30,8 +35,13 @@ pub struct Campaign {
     /// The identity of the campaign's model: its explicit `[model]` and `[output]`
     /// settings, resolved, as canonical JSON. A name may only be reused with the same.
     pub model_json: String,
-    /// The jobs, in sweep order (radius, theta, velocity, seed).
+    /// The jobs, in sweep order (radius, theta, model point, velocity, seed), then
+    /// those of the refined velocities (round, radius, theta, model point, velocity,
+    /// seed).
     pub jobs: Vec<Job>,
+    /// The refined velocities expanded into `jobs` (see
+    /// [`Campaign::with_refinements`]), in that order.
+    pub refinements: Vec<Refinement>,
 }
 
 /// Reads, checks and expands the spec in `path`.
@@ -44,17 +54,12 @@ impl Campaign {
     /// Expands `spec` (read from `file`) and validates every job.
     pub fn new(file: String, spec: Spec) -> Result<Campaign, SpecError> {
         let base = spec.base_params();
-        let err = |key: String, reason: String| SpecError::Invalid {
-            file: file.clone(),
-            key,
-            reason,
-        };
         let (velocities, is_vn) = match &spec.sweep.velocity {
             Velocity::V0(v) => (v, false),
             Velocity::Vn(v) => (v, true),
         };
         let mut jobs = Vec::with_capacity(spec.job_count());
-        let mut seen = std::collections::HashSet::new();
+        let mut seen = HashSet::new();
         let points = spec.sweep.model_point_count().unwrap_or(0);
         let swept: Vec<&str> = spec.sweep.model.iter().map(|a| a.key.as_str()).collect();
         for &radius in &spec.sweep.radius {
@@ -65,43 +70,14 @@ impl Campaign {
                     let _ = at_point.apply(&spec.sweep.model_point(point));
                     let template = KeyTemplate::new(&at_point);
                     for &v in velocities {
-                        let v0 = if is_vn {
-                            tidy(v / theta.to_radians().sin())
-                        } else {
-                            v
-                        };
                         for &seed in &spec.sweep.seeds {
-                            let mut p = at_point.clone();
-                            p.radius = radius;
-                            p.theta = theta;
-                            p.v0 = v0;
-                            p.seed = seed;
-                            p.validate().map_err(|e| {
-                                let (key, reason) = match e {
-                                    SimError::InvalidParam { key, reason } => (key, reason),
-                                    other => ("model".to_string(), other.to_string()),
-                                };
-                                let section = if key == "v0" && is_vn {
-                                    "sweep.vn".to_string()
-                                } else if IMPACT_KEYS.contains(&key.as_str())
-                                    || swept.contains(&key.as_str())
-                                {
-                                    format!("sweep.{key}")
-                                } else if key == "series_every" {
-                                    "output.series_every".to_string()
-                                } else {
-                                    format!("model.{key}")
-                                };
-                                let at = format!(
-                                    "radius = {radius}, theta = {theta}, v0 = {v0}, seed = {seed}"
-                                );
-                                err(section, format!("{reason} (job {at})"))
-                            })?;
-                            let key = template.job_key(&p);
+                            let job = make_job(
+                                &file, &spec, &at_point, &template, radius, theta, v, seed,
+                            )?;
                             // Distinct sweep values give distinct keys, except when two
                             // v_n at different angles meet on one v0: keep each key once.
-                            if !is_vn || seen.insert(key.clone()) {
-                                jobs.push(Job { key, params: p });
+                            if !is_vn || seen.insert(job.key.clone()) {
+                                jobs.push(job);
                             }
                         }
                     }
@@ -131,8 +107,121 @@ impl Campaign {
             spec,
             model_json: Value::Object(model).to_string(),
             jobs,
+            refinements: Vec::new(),
         })
     }
+
+    /// Adds the jobs of the refined velocities `refinements` (every seed of the spec
+    /// at each), after the spec's own jobs, in the order (round, radius, theta, model
+    /// point, velocity); a refinement whose (R, theta, model point) the spec no
+    /// longer has adds nothing, and a job whose key the campaign has already is kept
+    /// once. Deterministic: the same
+    /// refinements in any order give the same jobs.
+    pub fn with_refinements(mut self, refinements: &[Refinement]) -> Result<Campaign, SpecError> {
+        let mut refs: Vec<&Refinement> = refinements.iter().collect();
+        refs.sort_by(|a, b| {
+            a.round
+                .cmp(&b.round)
+                .then(a.radius.total_cmp(&b.radius))
+                .then(a.theta.total_cmp(&b.theta))
+                .then(a.model_point_json().cmp(&b.model_point_json()))
+                .then(a.velocity.total_cmp(&b.velocity))
+        });
+        let spec = &self.spec;
+        let base = spec.base_params();
+        let points = spec.sweep.model_point_count().unwrap_or(0);
+        let mut seen: HashSet<String> = self.jobs.iter().map(|j| j.key.clone()).collect();
+        let mut applied = Vec::new();
+        let mut jobs = Vec::new();
+        for r in refs {
+            if !spec.sweep.radius.contains(&r.radius) || !spec.sweep.theta.contains(&r.theta) {
+                continue;
+            }
+            let Some(point) = (0..points).find(|&i| spec.sweep.model_point(i) == r.model_point)
+            else {
+                continue;
+            };
+            let mut at_point = base.clone();
+            let _ = at_point.apply(&spec.sweep.model_point(point));
+            let template = KeyTemplate::new(&at_point);
+            let mut added = false;
+            for &seed in &spec.sweep.seeds {
+                let mut job = make_job(
+                    &self.file, spec, &at_point, &template, r.radius, r.theta, r.velocity, seed,
+                )?;
+                job.round = r.round;
+                if seen.insert(job.key.clone()) {
+                    jobs.push(job);
+                    added = true;
+                }
+            }
+            if added {
+                applied.push(r.clone());
+            }
+        }
+        self.jobs.extend(jobs);
+        self.refinements = applied;
+        Ok(self)
+    }
+
+    /// The number of the spec's own jobs (the first of [`Campaign::jobs`]).
+    pub fn spec_jobs(&self) -> usize {
+        self.jobs.iter().take_while(|j| j.round == 0).count()
+    }
+}
+
+/// The job at (`radius`, `theta`, velocity `v` on the spec's axis, `seed`) of the model
+/// point `at_point` (whose key template is `template`), validated; an invalid job is
+/// the spec's error, naming its section.
+#[allow(clippy::too_many_arguments)]
+fn make_job(
+    file: &str,
+    spec: &Spec,
+    at_point: &Params,
+    template: &KeyTemplate,
+    radius: f64,
+    theta: f64,
+    v: f64,
+    seed: u64,
+) -> Result<Job, SpecError> {
+    let is_vn = matches!(spec.sweep.velocity, Velocity::Vn(_));
+    let v0 = if is_vn {
+        tidy(v / theta.to_radians().sin())
+    } else {
+        v
+    };
+    let mut p = at_point.clone();
+    p.radius = radius;
+    p.theta = theta;
+    p.v0 = v0;
+    p.seed = seed;
+    p.validate().map_err(|e| {
+        let swept: Vec<&str> = spec.sweep.model.iter().map(|a| a.key.as_str()).collect();
+        let (key, reason) = match e {
+            SimError::InvalidParam { key, reason } => (key, reason),
+            other => ("model".to_string(), other.to_string()),
+        };
+        let section = if key == "v0" && is_vn {
+            "sweep.vn".to_string()
+        } else if IMPACT_KEYS.contains(&key.as_str()) || swept.contains(&key.as_str()) {
+            format!("sweep.{key}")
+        } else if key == "series_every" {
+            "output.series_every".to_string()
+        } else {
+            format!("model.{key}")
+        };
+        let at = format!("radius = {radius}, theta = {theta}, v0 = {v0}, seed = {seed}");
+        SpecError::Invalid {
+            file: file.to_string(),
+            key: section,
+            reason: format!("{reason} (job {at})"),
+        }
+    })?;
+    Ok(Job {
+        key: template.job_key(&p),
+        params: p,
+        round: 0,
+    })
 }
 
 #[cfg(test)]

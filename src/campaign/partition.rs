@@ -96,6 +96,28 @@ pub fn balanced_shards(jobs: &[Job], count: u32) -> Vec<u32> {
     shard
 }
 
+/// The shard of each job of a campaign: its spec's own jobs (round 0) balanced by
+/// [`balanced_shards`] as if there were no others, then the jobs of each refinement
+/// round balanced among themselves. So refining a campaign leaves every earlier job in
+/// the shard it had (a shard database from the earlier array already holds it), and
+/// spreads each round's new jobs over all shards.
+pub fn campaign_shards(jobs: &[Job], count: u32) -> Vec<u32> {
+    let mut shard = vec![0; jobs.len()];
+    let mut rounds: Vec<u32> = jobs.iter().map(|j| j.round).collect();
+    rounds.sort_unstable();
+    rounds.dedup();
+    for round in rounds {
+        let idx: Vec<usize> = (0..jobs.len())
+            .filter(|&i| jobs[i].round == round)
+            .collect();
+        let part: Vec<Job> = idx.iter().map(|&i| jobs[i].clone()).collect();
+        for (&i, k) in idx.iter().zip(balanced_shards(&part, count)) {
+            shard[i] = k;
+        }
+    }
+    shard
+}
+
 /// The expected cost of a job, in units of one polygon-radius cubed: (R / a)^3.
 pub fn job_cost(job: &Job) -> f64 {
     (job.params.radius / job.params.polygon_size).powi(3)

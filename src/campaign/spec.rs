@@ -11,7 +11,7 @@
 
 use std::path::Path;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
 use super::check::{
@@ -21,7 +21,7 @@ pub use super::spec_error::{SpecError, MAX_AXIS_VALUES, MAX_JOBS};
 use crate::sim::{Params, SimError, IMPACT_KEYS};
 
 /// The impact velocity axis of a sweep.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Velocity {
     /// Impact speeds v0, cm/s.
@@ -31,7 +31,7 @@ pub enum Velocity {
 }
 
 /// One swept model parameter and its values.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ModelAxis {
     /// The parameter key (a [`Params`] field).
     pub key: String,
@@ -40,7 +40,7 @@ pub struct ModelAxis {
 }
 
 /// The parameter space of a campaign, every axis expanded into its values.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Sweep {
     /// Disc radii, cm.
     pub radius: Vec<f64>,
@@ -99,7 +99,7 @@ impl Sweep {
 }
 
 /// A checked campaign spec.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Spec {
     /// Campaign name: 1 to 64 of `A-Z a-z 0-9 _ . -`, not starting with `.` or `-`.
     pub name: String,

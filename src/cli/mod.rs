@@ -13,6 +13,7 @@ mod merge;
 mod params;
 mod plan;
 mod query;
+mod refine;
 mod report;
 mod run;
 mod serve;
@@ -42,6 +43,8 @@ enum Command {
     Plan(plan::Args),
     /// Run the pending jobs of a campaign (resumable).
     Run(run::Args),
+    /// Add velocities where a campaign's critical points lie, and run them.
+    Refine(refine::Args),
     /// Pending/running/done/failed jobs per campaign.
     Status(status::Args),
     /// Serve a read-only web view of the store: progress, plots, runs.
@@ -81,6 +84,7 @@ pub fn main() -> ExitCode {
         Command::Simulate(a) => simulate::run(a),
         Command::Plan(a) => plan::run(a),
         Command::Run(a) => run::run(a),
+        Command::Refine(a) => refine::run(a),
         Command::Status(a) => status::run(a),
         Command::Serve(a) => serve::run(a),
         Command::Query(a) => query::run(a),
@@ -117,6 +121,23 @@ fn default_sigpipe() {
     unsafe {
         libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
+}
+
+/// `campaign` with the velocities that `shatter refine` added to it in `store`
+/// (stored for the spec's velocity axis); as it is when there are none.
+pub(crate) fn with_refinements(
+    campaign: crate::campaign::Campaign,
+    store: &Store,
+) -> anyhow::Result<crate::campaign::Campaign> {
+    use anyhow::Context;
+    let axis = crate::campaign::Axis::of(&campaign.spec.sweep.velocity);
+    let refs = store
+        .refinements_on(&campaign.spec.name, axis)
+        .with_context(|| format!("{}: reading refined velocities", store.path().display()))?;
+    if refs.is_empty() {
+        return Ok(campaign);
+    }
+    Ok(campaign.with_refinements(&refs)?)
 }
 
 /// Opens `db` read-only for a command that only reads, printing the store's note (an

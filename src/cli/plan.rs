@@ -25,12 +25,19 @@ pub struct Args {
 
 /// Runs `shatter plan`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let campaign = campaign::load(&args.spec)?;
+    let mut campaign = campaign::load(&args.spec)?;
     let db = args.db.display().to_string();
-    let keys: Vec<String> = campaign.jobs.iter().map(|j| j.key.clone()).collect();
-    let (states, walls) = if args.db.exists() {
+    let store = if args.db.exists() {
         let mut store = super::open_read_only(&args.db)?;
         store.check_campaign(&campaign)?;
+        // The velocities `shatter refine` added are part of the campaign.
+        campaign = super::with_refinements(campaign, &store)?;
+        Some(store)
+    } else {
+        None
+    };
+    let keys: Vec<String> = campaign.jobs.iter().map(|j| j.key.clone()).collect();
+    let (states, walls) = if let Some(store) = store {
         let states = store
             .states(&keys)
             .with_context(|| format!("{db}: reading jobs"))?;
@@ -64,6 +71,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     );
     println!("{}", estimate(&campaign.jobs, &states, &walls));
     print_axes(&spec.sweep);
+    print_refinements(&campaign);
     let swept: Vec<&str> = spec.sweep.model.iter().map(|a| a.key.as_str()).collect();
     let mut header: Vec<String> = ["key", "radius", "theta", "v0", "vn", "seed"]
         .map(String::from)
@@ -227,5 +235,33 @@ fn print_axes(sweep: &campaign::Sweep) {
             })
             .collect();
         println!("  {:<7} {} (model)", a.key, list(shown));
+    }
+}
+
+/// The velocities `shatter refine` added, per (R, theta, model point) and round.
+fn print_refinements(campaign: &campaign::Campaign) {
+    if campaign.refinements.is_empty() {
+        return;
+    }
+    let axis = campaign::Axis::of(&campaign.spec.sweep.velocity).as_str();
+    println!(
+        "refined ({} velocities from `shatter refine`, {} jobs with every seed):",
+        campaign.refinements.len(),
+        campaign.jobs.len() - campaign.spec_jobs()
+    );
+    let mut lines: Vec<(String, Vec<String>)> = Vec::new();
+    for r in &campaign.refinements {
+        let mut head = format!("  R = {} cm, theta = {} deg", r.radius, r.theta);
+        for (k, v) in &r.model_point {
+            head.push_str(&format!(", {k} = {v}"));
+        }
+        head.push_str(&format!(", round {}: {axis} =", r.round));
+        match lines.iter_mut().find(|(h, _)| *h == head) {
+            Some((_, vs)) => vs.push(r.velocity.to_string()),
+            None => lines.push((head, vec![r.velocity.to_string()])),
+        }
+    }
+    for (head, vs) in lines {
+        println!("{head} {}", vs.join(", "));
     }
 }

@@ -44,15 +44,17 @@ pub struct Args {
 /// Runs `shatter run`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let t0 = std::time::Instant::now();
-    let campaign = Arc::new(campaign::load(&args.spec)?);
+    let campaign = campaign::load(&args.spec)?;
+    let db = args.db.display().to_string();
+    let stop = runner::signals::install().context("installing the signal handlers")?;
+    let mut store = Store::open(&args.db)?;
+    // The velocities `shatter refine` added are part of the campaign.
+    let campaign = Arc::new(super::with_refinements(campaign, &store)?);
     tracing::debug!(
         jobs = campaign.jobs.len(),
         seconds = t0.elapsed().as_secs_f64(),
         "expanded"
     );
-    let db = args.db.display().to_string();
-    let stop = runner::signals::install().context("installing the signal handlers")?;
-    let mut store = Store::open(&args.db)?;
     let complete = store
         .begin_registration(&campaign)
         .with_context(|| format!("{db}: registering the campaign"))?;
@@ -71,7 +73,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     .collect();
     // The shards are balanced by expected cost over the whole campaign.
     let order: Vec<usize> = if shard.count > 1 {
-        let of = campaign::balanced_shards(&campaign.jobs, shard.count);
+        let of = campaign::campaign_shards(&campaign.jobs, shard.count);
         order
             .into_iter()
             .filter(|&i| of[i] == shard.index)

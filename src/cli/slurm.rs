@@ -84,7 +84,7 @@ struct Plan {
 
 /// Runs `shatter slurm`.
 pub fn run(args: Args) -> anyhow::Result<()> {
-    let campaign = campaign::load(&args.spec)?;
+    let mut campaign = campaign::load(&args.spec)?;
     let name = campaign.spec.name.clone();
     let absolute = |p: &Path, what: &str| {
         std::path::absolute(p).with_context(|| format!("{what} {}: resolving", p.display()))
@@ -103,6 +103,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         store
             .check_campaign(&campaign)
             .with_context(|| format!("{}: checking campaign `{name}`", db.display()))?;
+        // The velocities `shatter refine` added there are part of the campaign; the
+        // shard databases get them below, so that every task expands the same jobs.
+        campaign = super::with_refinements(campaign, &store)?;
     }
     let out = absolute(
         &args
@@ -144,7 +147,7 @@ pub fn run(args: Args) -> anyhow::Result<()> {
     copy_binary(&me, &plan.bin)?;
 
     // The same balanced partition that `run --shard K/N` makes.
-    let shard_of = campaign::balanced_shards(&campaign.jobs, plan.tasks);
+    let shard_of = campaign::campaign_shards(&campaign.jobs, plan.tasks);
     let mut per_task = vec![0usize; plan.tasks as usize];
     let mut cost = vec![0.0f64; plan.tasks as usize];
     for (job, &k) in campaign.jobs.iter().zip(&shard_of) {
@@ -159,6 +162,30 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         .iter()
         .fold((f64::MAX, 0.0f64), |(a, b), &c| (a.min(c), b.max(c)));
     let existing = plan.write()?;
+    if !campaign.refinements.is_empty() {
+        // Each task's database holds the refined velocities before the task starts.
+        let axis = campaign::Axis::of(&campaign.spec.sweep.velocity);
+        for k in 1..=plan.tasks {
+            let path = plan.shards_dir().join(format!("{k}.sqlite"));
+            let mut shard = Store::open(&path)?;
+            shard
+                .add_refinements(&plan.name, axis, &campaign.refinements)
+                .with_context(|| format!("{}: writing the refined velocities", path.display()))?;
+        }
+        let rounds = campaign
+            .refinements
+            .iter()
+            .map(|r| r.round)
+            .max()
+            .unwrap_or(0);
+        println!(
+            "{} refined velocities ({} round(s) of `shatter refine` in {}) are part of the campaign: {} of its jobs; each round is balanced over the tasks on its own, so a shard database from an earlier submission keeps its jobs",
+            campaign.refinements.len(),
+            rounds,
+            plan.db.display(),
+            campaign.jobs.len() - campaign.spec_jobs()
+        );
+    }
     println!(
         "campaign {}: {} jobs in {} task(s) ({lo} to {hi} per task, balanced by expected cost R^3: the costliest task {:.0} % above the cheapest), {} CPU(s) each",
         plan.name,

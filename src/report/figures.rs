@@ -251,6 +251,20 @@ pub fn observable_figures(set: &mut FigureSet, data: &CampaignData, fits: &Fits)
                     est_points(&pts, |p| p.vn, |p| p.m_2nd),
                     SeriesStyle::LineAndMarkers,
                 ));
+            let refined: Vec<&PointStats> = pts.iter().copied().filter(|p| p.round > 0).collect();
+            if !refined.is_empty() {
+                plot = plot
+                    .series(Series::new(
+                        format!("refined v0, m_max, {th}"),
+                        est_points(&refined, |p| p.vn, |p| p.m_max),
+                        SeriesStyle::Markers,
+                    ))
+                    .series(Series::new(
+                        format!("refined v0, m_2nd, {th}"),
+                        est_points(&refined, |p| p.vn, |p| p.m_2nd),
+                        SeriesStyle::Markers,
+                    ));
+            }
         }
         set.plot(
             Section::Masses,
@@ -265,7 +279,8 @@ pub fn observable_figures(set: &mut FigureSet, data: &CampaignData, fits: &Fits)
             ),
             "Mean m_max/m_tot and m_2nd/m_tot over seeds (error bars: standard error) \
              against the normal speed; vertical lines: per angle the critical points of \
-             these curves, the m_2nd peak and the m_max inflection."
+             these curves, the m_2nd peak and the m_max inflection; separate markers: the \
+             velocities `shatter refine` added, if any."
                 .into(),
             runs,
         )?;
@@ -291,6 +306,15 @@ pub fn observable_figures(set: &mut FigureSet, data: &CampaignData, fits: &Fits)
                     est_points(&pts, x, |p| p.m_avg),
                     SeriesStyle::LineAndMarkers,
                 ));
+                let refined: Vec<&PointStats> =
+                    pts.iter().copied().filter(|p| p.round > 0).collect();
+                if !refined.is_empty() {
+                    plot = plot.series(Series::new(
+                        format!("refined v0, {}", theta_label(g.theta)),
+                        est_points(&refined, x, |p| p.m_avg),
+                        SeriesStyle::Markers,
+                    ));
+                }
             }
             set.plot(
                 Section::Masses,
@@ -298,7 +322,7 @@ pub fn observable_figures(set: &mut FigureSet, data: &CampaignData, fits: &Fits)
                 mark_by(plot, &[CriticalMethod::AverageMassPeak], in_vn),
                 "Mean average fragment mass M2/M1 (largest fragment left out), normalised by \
                  m_tot, with standard errors; vertical lines: the M2/M1 peak (its critical \
-                 point)."
+                 point); separate markers: the velocities `shatter refine` added, if any."
                     .into(),
                 runs,
             )?;

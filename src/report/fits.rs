@@ -77,6 +77,8 @@ pub struct CriticalRow {
     pub specific_energy_c_err: Option<f64>,
     /// Runs of the (R, theta).
     pub runs: usize,
+    /// Rounds of `shatter refine` whose velocities the (R, theta) has (0: none).
+    pub rounds: u32,
     /// The grid extremum of the criterion: the grid maximum of a peak, the midpoint of
     /// the steepest grid segment of the inflection (cm/s).
     pub grid_extremum_v0: Option<f64>,
@@ -362,6 +364,7 @@ fn critical_row(g: &GroupFits, method: &'static str, c: Option<&CriticalPoint>) 
         specific_energy_c: c.map(|c| c.specific_energy_c),
         specific_energy_c_err: c.map(|c| c.specific_energy_c_err),
         runs: g.runs.len(),
+        rounds: g.rounds,
         grid_extremum_v0: c.map(|c| c.grid.bracket.extremum),
         bracket_v0: c.map(|c| [c.grid.bracket.lo, c.grid.bracket.hi]),
         gap_v0: c.map(|c| [c.grid.gap_lo, c.grid.gap_hi]),

@@ -252,7 +252,11 @@ fn critical_points(w: &mut String, p: &ReportParts) {
          points either side of the grid maximum of a peak, or of the steepest grid segment \
          of the inflection), so that the parabola extrapolated it, and when the grid \
          interval it lies in is wider than four errors, so that the grid is too coarse \
-         around it (`outside_bracket` and `coarse_grid` in `fits.json`). The fits below use \
+         around it (`outside_bracket` and `coarse_grid` in `fits.json`); `bracket_lo` and \
+         `bracket_hi` are that bracket in v0, `rounds` the rounds of `shatter refine` whose velocities the (R, θ) \
+         has (0: the spec's grid only; on a refined grid each fit spans the window of 3 of \
+         the spec's grid points, or for the inflection a cubic over 3 of its segments, and \
+         takes in every point inside). The fits below use \
          the first criterion that could be located (in this order):\n"
     );
     for g in &p.fits.groups {

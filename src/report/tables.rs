@@ -312,10 +312,14 @@ pub fn critical_table(fits: &Fits) -> Table {
             Column::est("vn_c", "cm/s"),
             Column::est("E0/m_tot_c", "erg/g"),
             Column::new("runs", ""),
+            Column::new("bracket_lo", "cm/s"),
+            Column::new("bracket_hi", "cm/s"),
+            Column::new("rounds", ""),
             Column::new("note", ""),
         ],
     );
     for g in &fits.groups {
+        let rounds = Cell::Int(g.rounds as i64);
         for (m, c) in &g.critical {
             let head = [
                 Cell::Exact(g.radius),
@@ -328,6 +332,9 @@ pub fn critical_table(fits: &Fits) -> Table {
                     Cell::Est(c.vn_c, Some(c.vn_c_err)),
                     Cell::Est(c.specific_energy_c, Some(c.specific_energy_c_err)),
                     Cell::Int(c.runs as i64),
+                    Cell::Num(c.grid.bracket.lo),
+                    Cell::Num(c.grid.bracket.hi),
+                    rounds.clone(),
                     Cell::Text(critical_note(c)),
                 ],
                 Err(e) => vec![
@@ -335,6 +342,9 @@ pub fn critical_table(fits: &Fits) -> Table {
                     Cell::Missing,
                     Cell::Missing,
                     Cell::Int(g.runs.len() as i64),
+                    Cell::Missing,
+                    Cell::Missing,
+                    rounds.clone(),
                     reason(e),
                 ],
             };

@@ -163,6 +163,7 @@ pub fn group_estimates<'a>(
                     m_max: r.m_max / r.m_total,
                     m_2nd: r.m_2nd / r.m_total,
                     m2_over_m1: r.m_avg / r.m_total,
+                    refined: false,
                 })
                 .collect();
             let opts = LocateOptions {

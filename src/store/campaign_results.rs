@@ -68,6 +68,9 @@ pub struct RunRow {
     pub t_plate_force_max: f64,
     /// Kinetic energy at the end over E0 (dimensionless).
     pub e_kinetic_over_e0: f64,
+    /// The refinement round that added the run's velocity to the campaign (0: the
+    /// spec's own grid).
+    pub round: i64,
 }
 
 impl RunRow {
@@ -289,7 +292,9 @@ fn load_runs(conn: &Connection, name: &str, scope: Option<&str>) -> Result<Vec<R
     let mut stmt = conn.prepare(
         "SELECT key, radius, theta, v0, vn, seed, n_polygons, m_total, m_max, m_2nd,
                 m_avg, n_fragments, damage_ratio, e0, specific_energy, plate_force_max,
-                t_plate_force_max, e_kinetic_final / e0 AS e_kinetic_over_e0
+                t_plate_force_max, e_kinetic_final / e0 AS e_kinetic_over_e0,
+                (SELECT cj.round FROM campaign_jobs cj
+                 WHERE cj.campaign = ?1 AND cj.key = campaign_points.key) AS round
          FROM campaign_points
          WHERE campaign = ?1 AND (?2 IS NULL OR key IN (SELECT value FROM json_each(?2)))
          ORDER BY radius, theta DESC, v0, seed",
@@ -315,6 +320,7 @@ fn load_runs(conn: &Connection, name: &str, scope: Option<&str>) -> Result<Vec<R
                 plate_force_max: r.get("plate_force_max")?,
                 t_plate_force_max: r.get("t_plate_force_max")?,
                 e_kinetic_over_e0: r.get("e_kinetic_over_e0")?,
+                round: r.get("round")?,
             })
         })?
         .collect::<rusqlite::Result<Vec<_>>>()?;
@@ -618,7 +624,7 @@ pub(crate) mod testdb {
             )
             .unwrap();
             conn.execute(
-                "INSERT INTO campaign_jobs VALUES (?1, ?2, ?3)",
+                "INSERT INTO campaign_jobs (campaign, key, position) VALUES (?1, ?2, ?3)",
                 params![name, key, i as i64],
             )
             .unwrap();

@@ -104,6 +104,16 @@ pub enum StoreError {
         /// Why the copy failed.
         reason: String,
     },
+    /// A campaign whose stored spec (`campaigns.spec_json`) cannot be read back.
+    #[error("{path}: campaign `{name}`: its stored spec cannot be read ({reason}); register it again with `shatter run SPEC`")]
+    StoredSpec {
+        /// The campaign name.
+        name: String,
+        /// The database.
+        path: String,
+        /// Why.
+        reason: String,
+    },
     /// A read-only open of a file that does not exist.
     #[error("{0}: no such database (`shatter run SPEC` creates it)")]
     Missing(String),

@@ -1,5 +1,5 @@
 //! Writing one campaign into a new, compact database (`shatter export`): its campaign
-//! row, job list, jobs and their results, copied by key (runs get new `run_id`s,
+//! row, job list, refined velocities, jobs and their results, copied by key (runs get new `run_id`s,
 //! their rows follow them), then `journal_mode=DELETE` and `VACUUM`, so that the
 //! result is one file of minimal size, ready to commit and to `shatter merge` into a
 //! working database. An existing file is never overwritten.
@@ -88,6 +88,11 @@ fn export_into(source: &Path, name: &str, out: &Path) -> Result<Exported, StoreE
             .map_err(wrap)?;
         tx.execute(
             "INSERT INTO campaign_jobs SELECT * FROM src.campaign_jobs WHERE campaign = ?1",
+            [name],
+        )
+        .map_err(wrap)?;
+        tx.execute(
+            "INSERT INTO refinements SELECT * FROM src.refinements WHERE campaign = ?1",
             [name],
         )
         .map_err(wrap)?;

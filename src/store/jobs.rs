@@ -328,8 +328,9 @@ impl Store {
                  VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, {NOW})"
             ))?;
             let mut link = tx.prepare_cached(
-                "INSERT INTO campaign_jobs (campaign, key, position) VALUES (?1, ?2, ?3)
-                 ON CONFLICT (campaign, key) DO UPDATE SET position = excluded.position",
+                "INSERT INTO campaign_jobs (campaign, key, position, round) VALUES (?1, ?2, ?3, ?4)
+                 ON CONFLICT (campaign, key) DO UPDATE SET position = excluded.position,
+                     round = excluded.round",
             )?;
             for &i in indices {
                 let job = &campaign.jobs[i];
@@ -344,7 +345,7 @@ impl Store {
                     p.vn(),
                     serde_json::Value::Object(p.to_json()).to_string(),
                 ])?;
-                link.execute(params![campaign.spec.name, job.key, i as i64])?;
+                link.execute(params![campaign.spec.name, job.key, i as i64, job.round])?;
             }
         }
         tx.commit()?;

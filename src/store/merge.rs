@@ -18,7 +18,8 @@
 //!   `pending`), so a shard whose process was killed contributes exactly its finished
 //!   jobs.
 //!
-//! Campaigns and their job lists are unioned, except that a campaign's jobs stay of
+//! Campaigns, their job lists and their refined velocities (`refinements`) are
+//! unioned, except that a campaign's jobs stay of
 //! one model version: jobs of an older binary's model merge under their own keys, but
 //! are not linked to a campaign that the target holds with jobs of another version.
 //! Merging the same shard again changes nothing.
@@ -808,6 +809,12 @@ fn merge_in(tx: &Transaction, name: &str, target: &str) -> Result<ShardMerge, Me
     .map_err(write)?;
     tx.execute_batch("DROP TABLE temp.merge_versions;")
         .map_err(write)?;
+    // The refined velocities: the union (the campaigns agree on their model).
+    tx.execute(
+        &format!("INSERT OR IGNORE INTO main.refinements SELECT * FROM {SHARD}.refinements"),
+        [],
+    )
+    .map_err(write)?;
     tx.execute_batch("DROP TABLE temp.merge_new; DROP TABLE temp.merge_common;")
         .map_err(write)?;
 

@@ -8,6 +8,7 @@ mod export;
 mod extend;
 mod messages;
 mod query;
+mod refine;
 mod resume;
 mod robustness;
 mod schema;
