@@ -13,6 +13,15 @@ pub(crate) mod analysis;
 pub mod campaign;
 pub(crate) mod chart;
 pub mod report;
+/// Adaptive refinement of a sweep (`shatter refine`): where each criterion's
+/// critical point lies on a campaign's grid and which velocities to add there. The
+/// planning lives in the internal `analysis` layer; this is its public face.
+pub mod refine {
+    pub use crate::analysis::refine::*;
+    pub use crate::analysis::{CampaignData, CriticalMethod, FitOptions};
+    pub use crate::report::build::load;
+    pub use crate::report::model_points::{load_model_points, ModelPoint};
+}
 pub mod runner;
 pub mod serve;
 pub mod sim;

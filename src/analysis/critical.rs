@@ -12,6 +12,13 @@
 //! redrawn with replacement, the feature is located again, and the standard deviation
 //! of the replicates is the error. At fixed theta the location in v_n = v0 sin(theta)
 //! is the same point scaled, and the critical specific energy is E0/m_tot = v0_c^2 / 2.
+//!
+//! Each location is checked against the grid it came from ([`GridCheck`]): the
+//! *bracket* of the grid extremum (the grid maximum of a peak, the steepest grid
+//! segment of an inflection) is the interval between its neighbours on the curve; an
+//! estimate outside it was extrapolated by the parabola. The *gap* is the grid
+//! interval the estimate lies in; wider than four standard errors (the estimate's
+//! +-2 sigma), the grid is too coarse around it to resolve it.
 
 use super::error::{check_finite, check_positive, AnalysisError, Result};
 use super::stats::{bootstrap, mean, polyfit, Resampler};
@@ -23,6 +30,9 @@ pub struct GridPoint {
     pub v0: f64,
     /// One value per seed (any unit; the location does not depend on it).
     pub values: Vec<f64>,
+    /// Whether refinement added this velocity to the sweep's own grid (see
+    /// [`locate`]).
+    pub refined: bool,
 }
 
 /// What to locate on a curve.
@@ -126,13 +136,14 @@ pub fn locate(grid: &[GridPoint], feature: Feature, opts: &LocateOptions) -> Res
         .iter()
         .map(|g| mean(&g.values).unwrap_or(0.0))
         .collect();
-    let best = locate_on_curve(&u, &means, feature, opts.window)?;
+    let refined: Vec<bool> = grid.iter().map(|g| g.refined).collect();
+    let best = locate_on_curve(&u, &means, &refined, feature, opts.window)?;
     let spread = bootstrap(opts.bootstrap, opts.seed, |rs: &mut Resampler| {
         let m: Vec<f64> = grid
             .iter()
             .map(|g| mean(&rs.resample(&g.values)).unwrap_or(0.0))
             .collect();
-        locate_on_curve(&u, &m, feature, opts.window)
+        locate_on_curve(&u, &m, &refined, feature, opts.window)
             .ok()
             .map(|t| vec![to_v0(t)])
     })?;
@@ -147,8 +158,150 @@ pub fn locate(grid: &[GridPoint], feature: Feature, opts: &LocateOptions) -> Res
     })
 }
 
-/// Locates the feature on one curve `y(u)` (u sorted ascending); returns u.
-fn locate_on_curve(u: &[f64], y: &[f64], feature: Feature, window: usize) -> Result<f64> {
+/// Which end of the grid an extremum is at.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Edge {
+    /// The first (lowest) grid velocity.
+    Low,
+    /// The last (highest) grid velocity.
+    High,
+}
+
+/// Where the grid alone puts a feature: the extremum of the mean curve and the
+/// interval between its neighbours (speeds in cm/s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridBracket {
+    /// The grid extremum: the grid speed of the largest mean (a peak), or the
+    /// midpoint (in the fit's abscissa) of the steepest grid segment (an inflection).
+    pub extremum: f64,
+    /// The extremum's lower neighbour on the curve (the extremum itself at the low
+    /// edge).
+    pub lo: f64,
+    /// The extremum's upper neighbour (the extremum itself at the high edge).
+    pub hi: f64,
+    /// The edge the extremum is at, if any: then the feature is not bracketed.
+    pub edge: Option<Edge>,
+}
+
+/// The grid extremum of `feature` on the mean curve of `grid` and its bracket; `None`
+/// with fewer points than the feature needs (3 for a peak, 4 for an inflection).
+pub fn grid_bracket(grid: &[GridPoint], feature: Feature, axis: Axis) -> Option<GridBracket> {
+    let mut grid: Vec<&GridPoint> = grid.iter().filter(|g| !g.values.is_empty()).collect();
+    grid.sort_by(|a, b| a.v0.total_cmp(&b.v0));
+    let need = if feature == Feature::Peak { 3 } else { 4 };
+    if grid.len() < need || grid.iter().any(|g| g.v0.is_nan() || g.v0 <= 0.0) {
+        return None;
+    }
+    let u: Vec<f64> = grid
+        .iter()
+        .map(|g| match axis {
+            Axis::Linear => g.v0,
+            Axis::Log => g.v0.ln(),
+        })
+        .collect();
+    let to_v0 = |t: f64| match axis {
+        Axis::Linear => t,
+        Axis::Log => t.exp(),
+    };
+    let means: Vec<f64> = grid
+        .iter()
+        .map(|g| mean(&g.values).unwrap_or(0.0))
+        .collect();
+    // The abscissae in v0 (a peak's are the grid speeds themselves, exactly).
+    let (x, y, max): (Vec<f64>, Vec<f64>, bool) = match feature {
+        Feature::Peak => (grid.iter().map(|g| g.v0).collect(), means, true),
+        Feature::SteepestDescent => (
+            u.windows(2).map(|w| to_v0(0.5 * (w[0] + w[1]))).collect(),
+            u.windows(2)
+                .zip(means.windows(2))
+                .map(|(uw, yw)| (yw[1] - yw[0]) / (uw[1] - uw[0]))
+                .collect(),
+            false,
+        ),
+    };
+    let n = x.len();
+    let key = |i: usize| if max { y[i] } else { -y[i] };
+    let i = (0..n).max_by(|&a, &b| key(a).total_cmp(&key(b)))?;
+    let edge = if i == 0 {
+        Some(Edge::Low)
+    } else if i == n - 1 {
+        Some(Edge::High)
+    } else {
+        None
+    };
+    Some(GridBracket {
+        extremum: x[i],
+        lo: x[i.saturating_sub(1)],
+        hi: x[(i + 1).min(n - 1)],
+        edge,
+    })
+}
+
+/// How a located feature sits on its grid (speeds in cm/s).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GridCheck {
+    /// The grid extremum and its bracket.
+    pub bracket: GridBracket,
+    /// Lower end of the grid interval the estimate lies in.
+    pub gap_lo: f64,
+    /// Upper end of that interval.
+    pub gap_hi: f64,
+    /// The estimate lies outside the bracket of the grid extremum.
+    pub outside_bracket: bool,
+    /// The gap is wider than four standard errors of the estimate (never with no
+    /// error).
+    pub coarse: bool,
+}
+
+impl GridCheck {
+    /// Whether either flag is set.
+    pub fn flagged(&self) -> bool {
+        self.outside_bracket || self.coarse
+    }
+}
+
+/// Checks the estimate `v0` (error `err`, cm/s) of `feature` against `grid`.
+fn grid_check(
+    grid: &[GridPoint],
+    feature: Feature,
+    axis: Axis,
+    v0: f64,
+    err: f64,
+) -> Option<GridCheck> {
+    let bracket = grid_bracket(grid, feature, axis)?;
+    let mut speeds: Vec<f64> = grid
+        .iter()
+        .filter(|g| !g.values.is_empty())
+        .map(|g| g.v0)
+        .collect();
+    speeds.sort_by(f64::total_cmp);
+    let j = speeds
+        .windows(2)
+        .position(|w| w[0] <= v0 && v0 < w[1])
+        .unwrap_or(speeds.len().saturating_sub(2));
+    let (gap_lo, gap_hi) = (speeds[j], speeds[j + 1]);
+    Some(GridCheck {
+        bracket,
+        gap_lo,
+        gap_hi,
+        outside_bracket: v0 < bracket.lo || v0 > bracket.hi,
+        coarse: err.is_finite() && gap_hi - gap_lo > 4.0 * err,
+    })
+}
+
+/// Locates the feature on one curve `y(u)` (u sorted ascending); returns u. Where
+/// refinement added points (`refined`), the window keeps the span of `window` points
+/// of the sweep's own grid and takes in every point inside it ([`refined_location`]).
+fn locate_on_curve(
+    u: &[f64],
+    y: &[f64],
+    refined: &[bool],
+    feature: Feature,
+    window: usize,
+) -> Result<f64> {
+    if refined.iter().any(|&r| r) && refined.iter().filter(|&&r| !r).count() >= 4 {
+        return refined_location(u, y, refined, feature, window);
+    }
     match feature {
         Feature::Peak => vertex_near_extremum(u, y, window, true),
         Feature::SteepestDescent => {
@@ -161,6 +314,114 @@ fn locate_on_curve(u: &[f64], y: &[f64], feature: Feature, window: usize) -> Res
             vertex_near_extremum(&mid, &slope, window, false)
         }
     }
+}
+
+/// Own-grid points (a peak) or segments (the inflection) whose span is the window of
+/// a refined curve.
+const REFINED_WINDOW: usize = 3;
+
+/// The feature on a curve that refinement made denser: the window is the span of the
+/// `window` points of the sweep's own grid (the points not `refined`) around the
+/// extremum, as without refinement, and every point inside it enters the fit, so that
+/// refined points add data to the same window instead of narrowing it. A peak is the
+/// vertex of the least-squares parabola through them; the inflection, where a slope
+/// between close noisy points would be noise, is the inflection of a least-squares
+/// cubic over the span of the `window` own-grid segments around the steepest one.
+fn refined_location(
+    u: &[f64],
+    y: &[f64],
+    refined: &[bool],
+    feature: Feature,
+    window: usize,
+) -> Result<f64> {
+    let what = "critical point";
+    let own: Vec<usize> = (0..u.len()).filter(|&i| !refined[i]).collect();
+    let n = own.len();
+    let (lo, hi) = match feature {
+        Feature::Peak => {
+            // The extremum among all points; the window of own points around it.
+            let i = (0..u.len())
+                .max_by(|&a, &b| y[a].total_cmp(&y[b]))
+                .expect("non-empty curve");
+            if i == 0 || i == u.len() - 1 {
+                return Err(AnalysisError::NotBracketed {
+                    what,
+                    reason: format!(
+                        "the maximum is at the {} grid point",
+                        if i == 0 { "first" } else { "last" }
+                    ),
+                });
+            }
+            let p = own.partition_point(|&j| u[j] < u[i]);
+            let k = REFINED_WINDOW.min(window).min(n);
+            let start = p.saturating_sub(k / 2).min(n - k);
+            (u[own[start]], u[own[start + k - 1]])
+        }
+        Feature::SteepestDescent => {
+            // The steepest segment of the own grid; the span of the window of own
+            // segments around it.
+            let slope: Vec<f64> = own
+                .windows(2)
+                .map(|w| (y[w[1]] - y[w[0]]) / (u[w[1]] - u[w[0]]))
+                .collect();
+            let m = slope.len();
+            let i = (0..m)
+                .min_by(|&a, &b| slope[a].total_cmp(&slope[b]))
+                .expect("non-empty curve");
+            if i == 0 || i == m - 1 {
+                return Err(AnalysisError::NotBracketed {
+                    what,
+                    reason: format!(
+                        "the steepest slope is at the {} grid point",
+                        if i == 0 { "first" } else { "last" }
+                    ),
+                });
+            }
+            let k = REFINED_WINDOW.min(window).min(m);
+            let start = i.saturating_sub(k / 2).min(m - k);
+            (u[own[start]], u[own[start + k]])
+        }
+    };
+    let sel: Vec<usize> = (0..u.len()).filter(|&j| u[j] >= lo && u[j] <= hi).collect();
+    let us: Vec<f64> = sel.iter().map(|&j| u[j]).collect();
+    let ys: Vec<f64> = sel.iter().map(|&j| y[j]).collect();
+    let (t, kind) = match feature {
+        Feature::Peak => {
+            let p = polyfit(&us, &ys, 2)?;
+            let c2 = p.coeffs[2];
+            if c2 >= 0.0 {
+                return Err(AnalysisError::NotBracketed {
+                    what,
+                    reason: "the local parabola around the maximum has no maximum".into(),
+                });
+            }
+            (p.x_ref - p.coeffs[1] / (2.0 * c2), "maximum")
+        }
+        Feature::SteepestDescent => {
+            let p = polyfit(&us, &ys, 3)?;
+            let (c2, c3) = (p.coeffs[2], p.coeffs[3]);
+            // The slope c1 + 2 c2 t + 3 c3 t^2 has its minimum where c3 > 0.
+            let t = p.x_ref - c2 / (3.0 * c3);
+            let slope = p.coeffs[1] + 2.0 * c2 * (t - p.x_ref) + 3.0 * c3 * (t - p.x_ref).powi(2);
+            if c3 <= 0.0 || slope >= 0.0 {
+                return Err(AnalysisError::NotBracketed {
+                    what,
+                    reason: "the local cubic has no steepest descent".into(),
+                });
+            }
+            (t, "steepest descent")
+        }
+    };
+    if t < lo || t > hi {
+        return Err(AnalysisError::NotBracketed {
+            what,
+            reason: format!(
+                "the local fit's {kind} falls outside its window of {} points",
+                sel.len()
+            ),
+        });
+    }
+    Ok(t)
 }
 
 /// Vertex of the parabola through the `window` points around the largest (`max`) or
@@ -215,6 +476,8 @@ pub struct CriticalRun {
     pub m_2nd: f64,
     /// Average fragment mass M2/M1 (same unit as `m_max`).
     pub m2_over_m1: f64,
+    /// Whether refinement added its velocity to the sweep's own grid.
+    pub refined: bool,
 }
 
 /// The paper's three criteria for the critical point.
@@ -286,6 +549,9 @@ pub struct CriticalPoint {
     pub replicates: usize,
     /// Bootstrap replicates that failed (feature not bracketed).
     pub failed: usize,
+    /// How the estimate sits on the grid: the bracket of the grid extremum, the grid
+    /// interval around the estimate and the flags.
+    pub grid: GridCheck,
 }
 
 /// Groups runs by v0 (exactly equal speeds, as stored) into grid points of one
@@ -300,6 +566,7 @@ pub fn grid_of(runs: &[CriticalRun], value: impl Fn(&CriticalRun) -> f64) -> Vec
             _ => grid.push(GridPoint {
                 v0: r.v0,
                 values: vec![value(r)],
+                refined: r.refined,
             }),
         }
     }
@@ -322,6 +589,13 @@ pub fn critical_point(
     }
     let grid = grid_of(runs, |r| method.value(r));
     let loc = locate(&grid, method.feature(), opts)?;
+    let check = grid_check(&grid, method.feature(), opts.axis, loc.v0, loc.v0_err).ok_or(
+        AnalysisError::TooFewPoints {
+            what: "critical point",
+            need: 4,
+            got: grid.len(),
+        },
+    )?;
     let s = theta_deg.to_radians().sin();
     Ok(CriticalPoint {
         method,
@@ -335,7 +609,22 @@ pub fn critical_point(
         grid_points: grid.len(),
         replicates: loc.replicates,
         failed: loc.failed,
+        grid: check,
     })
+}
+
+/// The grid extremum of `method` on the sweep `runs` at fixed (R, theta) and its
+/// bracket (see [`grid_bracket`]), whether or not the feature can be located.
+pub fn critical_bracket(
+    runs: &[CriticalRun],
+    method: CriticalMethod,
+    opts: &LocateOptions,
+) -> Option<GridBracket> {
+    grid_bracket(
+        &grid_of(runs, |r| method.value(r)),
+        method.feature(),
+        opts.axis,
+    )
 }
 
 #[cfg(test)]
@@ -360,6 +649,7 @@ mod tests {
                     m_max,
                     m_2nd,
                     m2_over_m1: m2,
+                    refined: false,
                 });
             }
         }
@@ -420,6 +710,7 @@ mod tests {
                     m_max: 0.0,
                     m_2nd: 1.0 - ((v0 - 437.0) / 300.0).powi(2),
                     m2_over_m1: 0.0,
+                    refined: false,
                 }
             })
             .collect();
@@ -451,6 +742,83 @@ mod tests {
             matches!(e, Err(AnalysisError::NotBracketed { .. })),
             "{e:?}"
         );
+    }
+
+    /// The demo's case (issue 15, item 19): a peak between two grid points 200 cm/s
+    /// apart, the grid maximum below it. The estimate is flagged as on a coarse grid
+    /// but inside the bracket; a fine grid around the same peak is not flagged.
+    #[test]
+    fn a_peak_in_a_wide_grid_gap_is_flagged_coarse() {
+        let runs_at = |speeds: &[f64]| -> Vec<CriticalRun> {
+            let mut rs = Resampler::new(3);
+            let mut runs = Vec::new();
+            for &v0 in speeds {
+                let z = (v0 / 580.0).ln() / 0.3;
+                for _ in 0..3 {
+                    runs.push(CriticalRun {
+                        v0,
+                        m_max: 0.0,
+                        m_2nd: 0.25 * (-0.5 * z * z).exp() + 0.02 * rs.normal(),
+                        m2_over_m1: 0.0,
+                        refined: false,
+                    });
+                }
+            }
+            runs
+        };
+        let opts = LocateOptions::default();
+        let coarse = runs_at(&[300.0, 350.0, 400.0, 500.0, 700.0, 1000.0, 1500.0]);
+        let c = critical_point(&coarse, 90.0, CriticalMethod::SecondLargestPeak, &opts).unwrap();
+        let g = c.grid;
+        assert_eq!(g.bracket.extremum, 500.0, "{g:?}");
+        assert_eq!(
+            (g.bracket.lo, g.bracket.hi, g.bracket.edge),
+            (400.0, 700.0, None)
+        );
+        assert_eq!((g.gap_lo, g.gap_hi), (500.0, 700.0), "{c:?}");
+        assert!(!g.outside_bracket, "{c:?}");
+        assert!(g.coarse && g.flagged(), "{c:?}");
+        // A parabola's vertex can fall outside the bracket of the grid maximum.
+        assert!(
+            grid_check(
+                &grid_of(&coarse, |r| r.m_2nd),
+                Feature::Peak,
+                Axis::Log,
+                750.0,
+                1.0
+            )
+            .unwrap()
+            .outside_bracket
+        );
+        let fine: Vec<f64> = (0..=12).map(|i| 520.0 + 10.0 * f64::from(i)).collect();
+        let fine = runs_at(&[&[300.0, 400.0, 500.0][..], &fine, &[700.0, 1000.0]].concat());
+        let f = critical_point(&fine, 90.0, CriticalMethod::SecondLargestPeak, &opts).unwrap();
+        assert!(!f.grid.flagged(), "{f:?}");
+        // One seed: no error, so no judgement of the grid.
+        let one: Vec<CriticalRun> = coarse.iter().step_by(3).copied().collect();
+        let o = critical_point(&one, 90.0, CriticalMethod::SecondLargestPeak, &opts).unwrap();
+        assert!(o.v0_c_err.is_nan() && !o.grid.coarse, "{o:?}");
+    }
+
+    #[test]
+    fn a_bracket_at_the_edge_says_which() {
+        let runs = sweep(700.0, 0.0, 1);
+        let b = critical_bracket(
+            &runs,
+            CriticalMethod::SecondLargestPeak,
+            &LocateOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(b.edge, Some(Edge::High));
+        assert_eq!((b.extremum, b.lo, b.hi), (600.0, 550.0, 600.0));
+        let i = critical_bracket(
+            &sweep(231.0, 0.0, 9),
+            CriticalMethod::LargestInflection,
+            &LocateOptions::default(),
+        )
+        .unwrap();
+        assert_eq!(i.edge, None);
+        assert!(i.lo < 231.0 && 231.0 < i.hi, "{i:?}");
     }
 
     #[test]

@@ -11,7 +11,7 @@
 
 use std::path::Path;
 
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value};
 
 use super::check::{no_duplicates, no_unknown_keys, number_axis, number_list, velocity_axis, Ctx};
@@ -20,7 +20,7 @@ use super::spec_file::{kind, typed, Seeds, SpecFile, SweepFile, Table, Text};
 use crate::sim::{Params, SimError, IMPACT_KEYS};
 
 /// The impact velocity axis of a sweep.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Velocity {
     /// Impact speeds v0, cm/s.
@@ -30,7 +30,7 @@ pub enum Velocity {
 }
 
 /// One swept model parameter and its values.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ModelAxis {
     /// The parameter key (a [`Params`] field).
     pub key: String,
@@ -39,7 +39,7 @@ pub struct ModelAxis {
 }
 
 /// The parameter space of a campaign, every axis expanded into its values.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Sweep {
     /// Disc radii, cm.
     pub radius: Vec<f64>,
@@ -98,7 +98,7 @@ impl Sweep {
 }
 
 /// A checked campaign spec.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Spec {
     /// Campaign name: 1 to 64 of `A-Z a-z 0-9 _ . -`, not starting with `.` or `-`.
     pub name: String,

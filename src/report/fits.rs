@@ -12,8 +12,8 @@ use serde_json::Value;
 use super::format::fmt_num;
 
 use crate::analysis::{
-    collapse_of, CampaignData, CriticalPoint, Estimate, Fits, GroupFits, LogLinearFit, Missing,
-    SideFit, Stat, TauAt, VnCollapse,
+    collapse_of, CampaignData, CriticalMethod, CriticalPoint, Estimate, Fits, GroupFits,
+    LogLinearFit, Missing, SideFit, Stat, TauAt, VnCollapse,
 };
 
 /// Seconds to milliseconds.
@@ -85,6 +85,20 @@ pub struct CriticalRow {
     /// The table's note: why the point is missing, or that it has no error.
     #[serde(skip)]
     pub note: String,
+    /// Rounds of `shatter refine` whose velocities the (R, theta) has (0: none).
+    pub rounds: u32,
+    /// The grid extremum of the criterion: the grid maximum of a peak, the midpoint of
+    /// the steepest grid segment of the inflection (cm/s).
+    pub grid_extremum_v0: Option<f64>,
+    /// The bracket of the grid extremum: its neighbours on the curve (cm/s).
+    pub bracket_v0: Option<[f64; 2]>,
+    /// The grid interval v0_c lies in (cm/s).
+    pub gap_v0: Option<[f64; 2]>,
+    /// v0_c lies outside `bracket_v0`: the parabola extrapolated it.
+    pub outside_bracket: Option<bool>,
+    /// `gap_v0` is wider than four bootstrap errors: the grid is too coarse around
+    /// v0_c to resolve it.
+    pub coarse_grid: Option<bool>,
 }
 
 /// One side of a log/linear fit.
@@ -385,10 +399,46 @@ fn side_rows(g: &GroupFits, fit: &Estimate<LogLinearFit>) -> Vec<SideRow> {
         .collect()
 }
 
+/// The note of a located critical point: no error (one seed), and the grid flags
+/// (issue 15, item 19).
+fn critical_note(c: &CriticalPoint) -> String {
+    let mut notes = Vec::new();
+    if c.v0_c_err.is_nan() {
+        notes.push("no error: a grid point has a single seed".to_string());
+    }
+    let g = &c.grid;
+    let b = &g.bracket;
+    let extremum = match c.method {
+        CriticalMethod::LargestInflection => "the steepest grid segment",
+        _ => "the grid maximum",
+    };
+    if g.outside_bracket {
+        notes.push(format!(
+            "outside the bracket {}-{} cm/s of {extremum} ({} cm/s): extrapolated",
+            speed(b.lo),
+            speed(b.hi),
+            speed(b.extremum)
+        ));
+    }
+    if g.coarse {
+        notes.push(format!(
+            "grid too coarse: v0_c lies in the {} cm/s gap {}-{} cm/s, wider than 4 errors",
+            speed(g.gap_hi - g.gap_lo),
+            speed(g.gap_lo),
+            speed(g.gap_hi)
+        ));
+    }
+    notes.join("; ")
+}
+
+/// A speed in cm/s for a note, to 1 cm/s.
+fn speed(x: f64) -> String {
+    format!("{x:.0}")
+}
+
 fn critical_row(g: &GroupFits, method: &'static str, c: &Estimate<CriticalPoint>) -> CriticalRow {
     let note = match c {
-        Ok(c) if c.v0_c_err.is_nan() => "no error: a grid point has a single seed".into(),
-        Ok(_) => String::new(),
+        Ok(c) => critical_note(c),
         Err(e) => missing(e),
     };
     let c = c.as_ref().ok();
@@ -404,6 +454,12 @@ fn critical_row(g: &GroupFits, method: &'static str, c: &Estimate<CriticalPoint>
         specific_energy_c_err: c.map(|c| c.specific_energy_c_err),
         runs: g.runs.len(),
         note,
+        rounds: g.rounds,
+        grid_extremum_v0: c.map(|c| c.grid.bracket.extremum),
+        bracket_v0: c.map(|c| [c.grid.bracket.lo, c.grid.bracket.hi]),
+        gap_v0: c.map(|c| [c.grid.gap_lo, c.grid.gap_hi]),
+        outside_bracket: c.map(|c| c.grid.outside_bracket),
+        coarse_grid: c.map(|c| c.grid.coarse),
     }
 }
 

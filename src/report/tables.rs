@@ -279,6 +279,9 @@ pub fn critical_table(rows: &[CriticalRow]) -> Table {
             Column::est("vn_c", "cm/s"),
             Column::est("E0/m_tot_c", "erg/g"),
             Column::new("runs", ""),
+            Column::new("bracket_lo", "cm/s"),
+            Column::new("bracket_hi", "cm/s"),
+            Column::new("rounds", ""),
             Column::new("note", ""),
         ],
     );
@@ -291,6 +294,9 @@ pub fn critical_table(rows: &[CriticalRow]) -> Table {
             est(r.vn_c, r.vn_c_err),
             est(r.specific_energy_c, r.specific_energy_c_err),
             Cell::Int(r.runs as i64),
+            r.bracket_v0.map_or(Cell::Missing, |b| Cell::Num(b[0])),
+            r.bracket_v0.map_or(Cell::Missing, |b| Cell::Num(b[1])),
+            Cell::Int(i64::from(r.rounds)),
             Cell::Text(r.note.clone()),
         ]);
     }
