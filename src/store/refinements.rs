@@ -192,7 +192,14 @@ mod tests {
         );
         let added: Vec<(f64, f64, u64, u32)> = refined.jobs[c.jobs.len()..]
             .iter()
-            .map(|j| (j.params.v0, j.params.strength.weibull_k, j.params.seed, j.round))
+            .map(|j| {
+                (
+                    j.params.v0,
+                    j.params.strength.weibull_k,
+                    j.params.seed,
+                    j.round,
+                )
+            })
             .collect();
         assert_eq!(
             added,
