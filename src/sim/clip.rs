@@ -304,6 +304,260 @@ fn clip_stages(
     }
 }
 
+/// Pairs clipped together by [`clip_batch`]: their dependency chains (stage after
+/// stage, division, area) are independent, so the processor overlaps them.
+pub const LANES: usize = 2;
+
+/// One pair of a [`clip_batch`]: the subject (within `radius` of `center`) and the
+/// clip polygon with its start edge, as [`clip_convex_in`] takes them.
+#[derive(Debug, Clone, Copy)]
+pub struct ClipJob<'a> {
+    /// The subject polygon, counter-clockwise.
+    pub subject: &'a [Vec2],
+    /// Centre of the subject's bounding circle.
+    pub center: Vec2,
+    /// Radius of the subject's bounding circle.
+    pub radius: f64,
+    /// The clip polygon, counter-clockwise.
+    pub clip: &'a [Vec2],
+    /// The edge of `clip` to start from.
+    pub start: usize,
+}
+
+/// What [`clip_batch`] finds of one pair: as [`clip_convex_in`] followed by
+/// [`polygon_area_centroid`] and [`ClipOutput::contact_line`], or None when the
+/// polygons do not overlap.
+pub type Clipped = Option<(f64, Vec2, Option<(Vec2, Vec2)>)>;
+
+/// Struct-of-arrays buffers of [`clip_batch`]: per lane two polygons (read one,
+/// write the other), the distances of a stage and the clip edges that cut.
+#[derive(Debug, Clone)]
+pub struct BatchBuffers {
+    x: [[[f64; ROOM]; LANES]; 2],
+    y: [[[f64; ROOM]; LANES]; 2],
+    flags: [[[u8; ROOM]; LANES]; 2],
+    dist: [[f64; ROOM]; LANES],
+    // Per lane: the start and direction of each clip edge the skip test leaves.
+    q0: [[Vec2; ROOM]; LANES],
+    e: [[Vec2; ROOM]; LANES],
+    // The crossings of a lane's result, for the rare case of more than two.
+    spare: ClipOutput,
+}
+
+impl Default for BatchBuffers {
+    fn default() -> Self {
+        BatchBuffers {
+            x: [[[0.0; ROOM]; LANES]; 2],
+            y: [[[0.0; ROOM]; LANES]; 2],
+            flags: [[[0; ROOM]; LANES]; 2],
+            dist: [[0.0; ROOM]; LANES],
+            q0: [[Vec2::zeros(); ROOM]; LANES],
+            e: [[Vec2::zeros(); ROOM]; LANES],
+            spare: ClipOutput::default(),
+        }
+    }
+}
+
+/// `a` where `c`, else `b`, without a branch.
+#[inline(always)]
+fn sel(c: bool, a: f64, b: f64) -> f64 {
+    let m = (c as u64).wrapping_neg();
+    f64::from_bits((a.to_bits() & m) | (b.to_bits() & !m))
+}
+
+/// [`sel`] of vectors.
+#[inline(always)]
+fn sel2(c: bool, a: Vec2, b: Vec2) -> Vec2 {
+    Vec2::new(sel(c, a.x, b.x), sel(c, a.y, b.y))
+}
+
+/// [`clip_convex_in`], [`polygon_area_centroid`] and [`ClipOutput::contact_line`] of
+/// up to [`LANES`] pairs at once (the first `jobs.len()`), stage by stage, the lanes
+/// masked rather than branched on: the same operations on the same values as one
+/// pair at a time, so the same results to the bit.
+#[inline(never)]
+pub fn clip_batch(jobs: &[ClipJob], bufs: &mut BatchBuffers) -> [Clipped; LANES] {
+    let count = jobs.len().min(LANES);
+    // Per lane: vertices of the current polygon, which buffer holds it, the clip
+    // edges that the skip test leaves, and whether it is out (no overlap).
+    let mut n = [0usize; LANES];
+    let mut cur = [0usize; LANES];
+    let mut edges = [0usize; LANES];
+    let mut out = [true; LANES];
+    let mut rounds = 0;
+    for (l, job) in jobs.iter().enumerate().take(count) {
+        let len = job.subject.len().min(MAX_CLIP);
+        for (q, p) in job.subject[..len].iter().enumerate() {
+            bufs.x[0][l][q] = p.x;
+            bufs.y[0][l][q] = p.y;
+            bufs.flags[0][l][q] = 0;
+        }
+        n[l] = len;
+        out[l] = false;
+        // The edges in clip order from the start edge; those whose half-plane holds
+        // the subject's bounding circle are left out (without a branch).
+        let m = job.clip.len().min(MAX_CLIP);
+        let r2 = job.radius * job.radius;
+        let mut k = if job.start < m { job.start } else { 0 };
+        let mut cnt = 0;
+        for _ in 0..m {
+            let k1 = if k + 1 == m { 0 } else { k + 1 };
+            let q0 = job.clip[k];
+            let e = job.clip[k1] - q0;
+            k = k1;
+            let sc = cross(e, job.center - q0);
+            let skip = sc > 0.0 && sc * sc >= r2 * e.norm_squared();
+            bufs.q0[l][cnt] = q0;
+            bufs.e[l][cnt] = e;
+            cnt += !skip as usize;
+        }
+        edges[l] = cnt;
+        rounds = rounds.max(cnt);
+    }
+    for r in 0..rounds {
+        let mut live = [false; LANES];
+        let mut q0 = [Vec2::zeros(); LANES];
+        let mut e = [Vec2::zeros(); LANES];
+        let mut width = 0;
+        for l in 0..LANES {
+            live[l] = !out[l] && r < edges[l];
+            q0[l] = bufs.q0[l][r];
+            e[l] = bufs.e[l][r];
+            width = width.max(n[l] * live[l] as usize);
+        }
+        // Signed distances; count the vertices outside.
+        let mut n_out = [0usize; LANES];
+        for q in 0..width {
+            for l in 0..LANES {
+                let c = cur[l];
+                let p = Vec2::new(bufs.x[c][l][q], bufs.y[c][l][q]);
+                let s = cross(e[l], p - q0[l]);
+                bufs.dist[l][q] = s;
+                n_out[l] += (s < 0.0 && q < n[l]) as usize;
+            }
+        }
+        let mut cut = [false; LANES];
+        let mut width = 0;
+        for l in 0..LANES {
+            out[l] |= live[l] && n_out[l] == n[l];
+            cut[l] = live[l] && n_out[l] != 0 && n_out[l] != n[l];
+            width = width.max(n[l] * cut[l] as usize);
+        }
+        if width == 0 {
+            continue;
+        }
+        // The cut, as `stage` does it, the lanes in step.
+        let mut cnt = [0usize; LANES];
+        let mut pa = [Vec2::zeros(); LANES];
+        let mut sa = [0.0; LANES];
+        let mut fa = [0u8; LANES];
+        for l in 0..LANES {
+            let c = cur[l];
+            let last = n[l].max(1) - 1;
+            pa[l] = Vec2::new(bufs.x[c][l][last], bufs.y[c][l][last]);
+            sa[l] = bufs.dist[l][last];
+            fa[l] = bufs.flags[c][l][last];
+        }
+        for q in 0..width {
+            for l in 0..LANES {
+                let (c, d) = (cur[l], 1 - cur[l]);
+                let valid = cut[l] && q < n[l];
+                let pb = Vec2::new(bufs.x[c][l][q], bufs.y[c][l][q]);
+                let sb = bufs.dist[l][q];
+                let fb = bufs.flags[c][l][q];
+                let a_in = sa[l] >= 0.0;
+                let b_in = sb >= 0.0;
+                let crosses = a_in != b_in;
+                let t = sa[l] / (sa[l] - sb);
+                let a_on = fa[l] & ON_CLIP;
+                let slot = cnt[l].min(MAX_CLIP);
+                let p = pa[l] + (pb - pa[l]) * t;
+                bufs.x[d][l][slot] = p.x;
+                bufs.y[d][l][slot] = p.y;
+                bufs.flags[d][l][slot] =
+                    ((a_on == 0) as u8 * CROSSING) | ((a_in as u8 | (a_on != 0) as u8) * ON_CLIP);
+                cnt[l] = (cnt[l] + (crosses && valid) as usize).min(MAX_CLIP);
+                bufs.x[d][l][cnt[l]] = pb.x;
+                bufs.y[d][l][cnt[l]] = pb.y;
+                bufs.flags[d][l][cnt[l]] = fb;
+                cnt[l] = (cnt[l] + (b_in && valid) as usize).min(MAX_CLIP);
+                pa[l] = sel2(valid, pb, pa[l]);
+                sa[l] = sel(valid, sb, sa[l]);
+                fa[l] = if valid { fb } else { fa[l] };
+            }
+        }
+        for l in 0..LANES {
+            n[l] = if cut[l] { cnt[l] } else { n[l] };
+            cur[l] = if cut[l] { 1 - cur[l] } else { cur[l] };
+            out[l] |= cut[l] && cnt[l] < 3;
+        }
+    }
+    // Area and centroid relative to the first vertex, as `polygon_area_centroid`.
+    let mut width = 0;
+    for l in 0..LANES {
+        width = width.max(n[l] * !out[l] as usize);
+    }
+    let mut o = [Vec2::zeros(); LANES];
+    for l in 0..LANES {
+        let c = cur[l];
+        o[l] = Vec2::new(bufs.x[c][l][0], bufs.y[c][l][0]);
+    }
+    let mut a2 = [0.0; LANES];
+    let mut cen = [Vec2::zeros(); LANES];
+    for q in 1..width.saturating_sub(1) {
+        for l in 0..LANES {
+            let c = cur[l];
+            let p = Vec2::new(bufs.x[c][l][q], bufs.y[c][l][q]) - o[l];
+            let r = Vec2::new(bufs.x[c][l][q + 1], bufs.y[c][l][q + 1]) - o[l];
+            let w = cross(p, r);
+            let valid = q + 1 < n[l];
+            a2[l] = sel(valid, a2[l] + w, a2[l]);
+            cen[l] = sel2(valid, cen[l] + (p + r) * w, cen[l]);
+        }
+    }
+    // The contact line: the crossings (two, as a rule).
+    let mut first = [Vec2::zeros(); LANES];
+    let mut second = [Vec2::zeros(); LANES];
+    let mut crossings = [0usize; LANES];
+    for q in 0..width {
+        for l in 0..LANES {
+            let c = cur[l];
+            let is = bufs.flags[c][l][q] & CROSSING != 0 && q < n[l];
+            let p = Vec2::new(bufs.x[c][l][q], bufs.y[c][l][q]);
+            first[l] = sel2(is && crossings[l] == 0, p, first[l]);
+            second[l] = sel2(is && crossings[l] == 1, p, second[l]);
+            crossings[l] += is as usize;
+        }
+    }
+    let mut res: [Clipped; LANES] = [None; LANES];
+    for l in 0..count {
+        if out[l] {
+            continue;
+        }
+        let (area, centroid) = if a2[l] == 0.0 {
+            (0.0, o[l])
+        } else {
+            (a2[l] / 2.0, o[l] + cen[l] / (3.0 * a2[l]))
+        };
+        let line = match crossings[l] {
+            2 => Some((first[l], second[l])),
+            0 | 1 => None,
+            _ => {
+                let c = cur[l];
+                let s = &mut bufs.spare;
+                for q in 0..n[l] {
+                    s.pts[q] = Vec2::new(bufs.x[c][l][q], bufs.y[c][l][q]);
+                    s.flags[q] = bufs.flags[c][l][q];
+                }
+                s.n = n[l];
+                s.farthest_crossings()
+            }
+        };
+        res[l] = Some((area, centroid, line));
+    }
+    res
+}
+
 /// Area, centroid and contact line of the overlap of two convex polygons.
 #[derive(Debug, Clone, Copy)]
 pub struct Overlap {
