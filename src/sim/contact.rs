@@ -7,8 +7,7 @@
 //! separated pair costs a few flops per step until it has moved that far.
 
 use super::clip::{
-    below_plate, clip_convex_in, overlap_with_thickness, polygon_area_centroid, ClipJob,
-    ClipOutput, Overlap,
+    below_plate, clip_convex_in, overlap_with_thickness, polygon_area_centroid, ClipOutput, Overlap,
 };
 use super::Vec2;
 
@@ -212,79 +211,33 @@ pub fn polygon_contact(
     friction_on: bool,
     clip: &mut (ClipOutput, ClipOutput),
 ) -> Option<ContactForce> {
-    if separated_along_axis(a, b, state) {
-        return None;
-    }
-    let ov = if law.with_energy {
-        overlap_with_thickness(a.verts, b.verts)
-    } else {
-        if let Some(out) = clip_convex_in(a.verts, a.x, a.r_bound, b.verts, state.edge, clip) {
-            let (area, centroid) = polygon_area_centroid(out.points());
-            overlap_of((area, centroid, out.contact_line()))
-        } else {
-            None
-        }
-    };
-    contact_of_overlap(law, a, b, k, state, friction_on, ov)
-}
-
-/// The first part of [`polygon_contact`]: whether the pair's remembered axis
-/// separates it (then the state is updated and there is no contact); otherwise the
-/// pair is to be clipped (the clip job of [`clip_batch`](super::clip::clip_batch):
-/// [`clip_job`]) and finished by [`contact_of_overlap`].
-#[inline(always)]
-pub fn separated_along_axis(a: &Body, b: &Body, state: &mut PairState) -> bool {
+    let d = b.x - a.x;
     let (lim, lo_b) = extents_along(a.verts, b.verts, state.axis);
     if lo_b >= lim {
         state.spring = 0.0;
         let scale = a.x.x.abs() + a.x.y.abs() + b.x.x.abs() + b.x.y.abs() + a.r_bound + b.r_bound;
         state.slack = (lo_b - lim) - SLACK_ROUNDING * scale;
-        state.d0 = b.x - a.x;
+        state.d0 = d;
         state.psi0 = (a.psi, b.psi);
-        return true;
+        return None;
     }
     state.slack = 0.0;
-    false
-}
-
-/// The clipping [`polygon_contact`] does for a pair that [`separated_along_axis`]
-/// left (without the energy's thickness).
-#[inline(always)]
-pub fn clip_job<'a>(a: &Body<'a>, b: &Body<'a>, state: &PairState) -> ClipJob<'a> {
-    ClipJob {
-        subject: a.verts,
-        center: a.x,
-        radius: a.r_bound,
-        clip: b.verts,
-        start: state.edge,
-    }
-}
-
-/// The overlap of a clip's area, centroid and contact line, if its area is positive.
-#[inline(always)]
-pub fn overlap_of((area, centroid, line): (f64, Vec2, Option<(Vec2, Vec2)>)) -> Option<Overlap> {
-    (area > 0.0).then_some(Overlap {
-        area,
-        centroid,
-        line,
-        thickness: 0.0,
-    })
-}
-
-/// The last part of [`polygon_contact`]: the force of the overlap `ov` (None when
-/// the clip found none).
-#[inline(always)]
-pub fn contact_of_overlap(
-    law: &ContactLaw,
-    a: &Body,
-    b: &Body,
-    k: &PairConsts,
-    state: &mut PairState,
-    friction_on: bool,
-    ov: Option<Overlap>,
-) -> Option<ContactForce> {
-    let d = b.x - a.x;
     let spring = &mut state.spring;
+    let ov = if law.with_energy {
+        overlap_with_thickness(a.verts, b.verts)
+    } else {
+        if let Some(out) = clip_convex_in(a.verts, a.x, a.r_bound, b.verts, state.edge, clip) {
+            let (area, centroid) = polygon_area_centroid(out.points());
+            (area > 0.0).then(|| Overlap {
+                area,
+                centroid,
+                line: out.contact_line(),
+                thickness: 0.0,
+            })
+        } else {
+            None
+        }
+    };
     let Some(ov) = ov else {
         *spring = 0.0;
         if let Some(n) = separating_axis(a.verts, b.verts) {

@@ -18,11 +18,8 @@ use rayon::ThreadPool;
 
 use super::beam::{beam_energy, beam_load, break_measure, may_break, BeamStiffness};
 use super::chunks::{for_chunks, Verts};
-use super::clip::{clip_batch, facing_edge, BatchBuffers, ClipJob, ClipOutput, LANES};
-use super::contact::{
-    clip_job, contact_of_overlap, overlap_of, plate_contact, polygon_contact, separated_along_axis,
-    Body, ContactForce, ContactLaw, PairConsts,
-};
+use super::clip::{facing_edge, ClipOutput};
+use super::contact::{plate_contact, polygon_contact, Body, ContactLaw, PairConsts};
 use super::disc::Disc;
 use super::fragments::{fragment_table, label_fragments};
 use super::integrator::{correct, predict, Dof};
@@ -124,16 +121,7 @@ struct Scratch {
     /// Plate forces of the polygons touching the plate, dyn.
     plate: Vec<f64>,
     /// Clipping buffers.
-    clip: Box<Clipping>,
-}
-
-/// The buffers of the pair loop's clipping.
-#[derive(Debug, Default)]
-struct Clipping {
-    /// One pair at a time (the energy checks).
-    pair: (ClipOutput, ClipOutput),
-    /// [`LANES`] pairs at a time.
-    batch: BatchBuffers,
+    clip: Box<(ClipOutput, ClipOutput)>,
 }
 
 /// What [`beam_item`] found of one intact beam.
@@ -187,164 +175,38 @@ fn pair_item(
     broken: &[bool],
     clip: &mut (ClipOutput, ClipOutput),
 ) -> Option<Hit> {
-    if !pair_needs_test(pair, rec) {
+    let cross = |a: Vec2, b: Vec2| a.x * b.y - a.y * b.x;
+    let (i, j) = (pair.i as usize, pair.j as usize);
+    let (ri, rj) = (&rec[i], &rec[j]);
+    let reach = ri.r_bound + rj.r_bound;
+    let mut state = pair.state;
+    let d = rj.x - ri.x;
+    if d.norm_squared() >= reach * reach {
+        if state.spring != 0.0 {
+            pair.state.spring = 0.0;
+        }
         return None;
     }
-    let (ri, rj) = (&rec[pair.i as usize], &rec[pair.j as usize]);
+    if state.still_separated(d, ri.psi, rj.psi, ri.r_bound, rj.r_bound) {
+        return None;
+    }
     let bonded = pair.beam != NO_BEAM && !broken[pair.beam as usize];
     let (a, b) = (body(ri, verts), body(rj, verts));
-    let mut state = pair.state;
     if state.edge == NO_EDGE {
         state.edge = facing_edge(b.verts, a.x);
     }
     let hit = polygon_contact(law, &a, &b, &pair.consts, &mut state, !bonded, clip);
     pair.state = state;
-    hit.map(|c| hit_of(pair, ri, rj, &c))
-}
-
-/// Whether a candidate pair may touch: its bounding circles overlap and its last
-/// separating axis may no longer separate it (a pair whose circles do not overlap
-/// loses its spring).
-#[inline(always)]
-fn pair_needs_test(pair: &mut Pair, rec: &[Rec]) -> bool {
-    let (i, j) = (pair.i as usize, pair.j as usize);
-    let (ri, rj) = (&rec[i], &rec[j]);
-    let reach = ri.r_bound + rj.r_bound;
-    let d = rj.x - ri.x;
-    if d.norm_squared() >= reach * reach {
-        if pair.state.spring != 0.0 {
-            pair.state.spring = 0.0;
+    hit.map(|c| {
+        let f = c.force_j;
+        Hit {
+            i: pair.i,
+            j: pair.j,
+            f,
+            t_i: cross(c.point - ri.x, f),
+            t_j: cross(c.point - rj.x, f),
         }
-        return false;
-    }
-    !pair
-        .state
-        .still_separated(d, ri.psi, rj.psi, ri.r_bound, rj.r_bound)
-}
-
-/// The [`Hit`] of the contact `c` of `pair` (records `ri`, `rj`).
-#[inline(always)]
-fn hit_of(pair: &Pair, ri: &Rec, rj: &Rec, c: &ContactForce) -> Hit {
-    let cross = |a: Vec2, b: Vec2| a.x * b.y - a.y * b.x;
-    let f = c.force_j;
-    Hit {
-        i: pair.i,
-        j: pair.j,
-        f,
-        t_i: cross(c.point - ri.x, f),
-        t_j: cross(c.point - rj.x, f),
-    }
-}
-
-/// The contacts of `pairs`, passed to `emit` in pair order, as [`pair_item`] finds
-/// them one by one; the pairs to be clipped are clipped [`LANES`] at a time
-/// ([`clip_batch`]), which overlaps their latencies, with the same results.
-#[inline(always)]
-fn pair_loop(
-    law: &ContactLaw,
-    pairs: &mut [Pair],
-    rec: &[Rec],
-    verts: &[Vec2],
-    broken: &[bool],
-    s: &mut Clipping,
-    mut emit: impl FnMut(&Hit),
-) {
-    if law.with_energy {
-        for pair in pairs {
-            if let Some(h) = pair_item(law, pair, rec, verts, broken, &mut s.pair) {
-                emit(&h);
-            }
-        }
-        return;
-    }
-    let mut batch = [0usize; LANES];
-    let mut len = 0;
-    for q in 0..pairs.len() {
-        let pair = &mut pairs[q];
-        if !pair_needs_test(pair, rec) {
-            continue;
-        }
-        let (ri, rj) = (&rec[pair.i as usize], &rec[pair.j as usize]);
-        let (a, b) = (body(ri, verts), body(rj, verts));
-        let state = &mut pair.state;
-        if state.edge == NO_EDGE {
-            state.edge = facing_edge(b.verts, a.x);
-        }
-        if separated_along_axis(&a, &b, state) {
-            continue;
-        }
-        batch[len] = q;
-        len += 1;
-        if len == LANES {
-            flush_batch(
-                law,
-                pairs,
-                &batch,
-                rec,
-                verts,
-                broken,
-                &mut s.batch,
-                &mut emit,
-            );
-            len = 0;
-        }
-    }
-    flush_batch(
-        law,
-        pairs,
-        &batch[..len],
-        rec,
-        verts,
-        broken,
-        &mut s.batch,
-        &mut emit,
-    );
-}
-
-/// Clips the pairs `batch` (indices into `pairs`, which [`separated_along_axis`]
-/// left) together and passes their contacts to `emit` in order.
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn flush_batch(
-    law: &ContactLaw,
-    pairs: &mut [Pair],
-    batch: &[usize],
-    rec: &[Rec],
-    verts: &[Vec2],
-    broken: &[bool],
-    bufs: &mut BatchBuffers,
-    emit: &mut impl FnMut(&Hit),
-) {
-    if batch.is_empty() {
-        return;
-    }
-    let none = ClipJob {
-        subject: &[],
-        center: Vec2::zeros(),
-        radius: 0.0,
-        clip: &[],
-        start: 0,
-    };
-    let mut jobs = [none; LANES];
-    for (job, &q) in jobs.iter_mut().zip(batch) {
-        let pair = &pairs[q];
-        let (ri, rj) = (&rec[pair.i as usize], &rec[pair.j as usize]);
-        *job = clip_job(&body(ri, verts), &body(rj, verts), &pair.state);
-    }
-    let clipped = clip_batch(&jobs[..batch.len()], bufs);
-    for (&q, res) in batch.iter().zip(clipped) {
-        let pair = &mut pairs[q];
-        let (ri, rj) = (&rec[pair.i as usize], &rec[pair.j as usize]);
-        let (a, b) = (body(ri, verts), body(rj, verts));
-        let bonded = pair.beam != NO_BEAM && !broken[pair.beam as usize];
-        let ov = res.and_then(overlap_of);
-        let mut state = pair.state;
-        let hit = contact_of_overlap(law, &a, &b, &pair.consts, &mut state, !bonded, ov);
-        pair.state = state;
-        if let Some(c) = hit {
-            emit(&hit_of(pair, ri, rj, &c));
-        }
-    }
+    })
 }
 
 /// Chunks per thread of a run on more than one thread: more chunks than threads let
@@ -903,8 +765,12 @@ impl World {
         };
         let pairs = &mut self.neighbors.pairs[..];
         let Some(pool) = pool else {
-            let (clip, load) = (&mut self.scratch[0].clip, &mut self.load);
-            pair_loop(law, pairs, rec, verts, broken, clip, |h| add(load, h));
+            let clip = &mut self.scratch[0].clip;
+            for pair in pairs {
+                if let Some(h) = pair_item(law, pair, rec, verts, broken, clip) {
+                    add(&mut self.load, &h);
+                }
+            }
             return;
         };
         for_chunks(
@@ -914,10 +780,11 @@ impl World {
             &mut self.scratch,
             &|_, pairs: &mut [Pair], s| {
                 s.hits.clear();
-                let hits = &mut s.hits;
-                pair_loop(law, pairs, rec, verts, broken, &mut s.clip, |h| {
-                    hits.push(*h)
-                });
+                for pair in pairs {
+                    if let Some(h) = pair_item(law, pair, rec, verts, broken, &mut s.clip) {
+                        s.hits.push(h);
+                    }
+                }
             },
         );
         for s in &self.scratch {
