@@ -253,13 +253,6 @@ pub struct GridCheck {
     pub coarse: bool,
 }
 
-impl GridCheck {
-    /// Whether either flag is set.
-    pub fn flagged(&self) -> bool {
-        self.outside_bracket || self.coarse
-    }
-}
-
 /// Checks the estimate `v0` (error `err`, cm/s) of `feature` against `grid`.
 fn grid_check(
     grid: &[GridPoint],
@@ -777,7 +770,7 @@ mod tests {
         );
         assert_eq!((g.gap_lo, g.gap_hi), (500.0, 700.0), "{c:?}");
         assert!(!g.outside_bracket, "{c:?}");
-        assert!(g.coarse && g.flagged(), "{c:?}");
+        assert!(g.coarse, "{c:?}");
         // A parabola's vertex can fall outside the bracket of the grid maximum.
         assert!(
             grid_check(
@@ -793,7 +786,7 @@ mod tests {
         let fine: Vec<f64> = (0..=12).map(|i| 520.0 + 10.0 * f64::from(i)).collect();
         let fine = runs_at(&[&[300.0, 400.0, 500.0][..], &fine, &[700.0, 1000.0]].concat());
         let f = critical_point(&fine, 90.0, CriticalMethod::SecondLargestPeak, &opts).unwrap();
-        assert!(!f.grid.flagged(), "{f:?}");
+        assert!(!f.grid.outside_bracket && !f.grid.coarse, "{f:?}");
         // One seed: no error, so no judgement of the grid.
         let one: Vec<CriticalRun> = coarse.iter().step_by(3).copied().collect();
         let o = critical_point(&one, 90.0, CriticalMethod::SecondLargestPeak, &opts).unwrap();

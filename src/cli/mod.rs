@@ -140,6 +140,38 @@ pub(crate) fn with_refinements(
     Ok(campaign.with_refinements(&refs)?)
 }
 
+/// The worker pool of `--jobs` and `--threads-per-job` (the default: all cores shared
+/// out among jobs of `per_job` threads each), and the simulator each job runs with.
+pub(crate) fn pool_and_simulator(
+    jobs: Option<u32>,
+    threads_per_job: Option<u32>,
+) -> (
+    shatter::runner::RunConfig,
+    impl Fn(&shatter::sim::Params) -> Result<shatter::sim::RunResult, shatter::sim::SimError>
+        + Send
+        + Sync
+        + 'static,
+) {
+    use shatter::runner::RunConfig;
+    let per_job = threads_per_job.map_or(1, |n| n as usize);
+    let cfg = RunConfig {
+        threads: jobs.map_or_else(
+            || (RunConfig::default().threads / per_job).max(1),
+            |n| n as usize,
+        ),
+        threads_per_job: per_job,
+        ..RunConfig::default()
+    };
+    let sim = move |p: &shatter::sim::Params| {
+        let opts = shatter::sim::RunOptions {
+            threads: per_job,
+            ..shatter::sim::RunOptions::default()
+        };
+        shatter::sim::simulate(p, &opts)
+    };
+    (cfg, sim)
+}
+
 /// Opens `db` read-only for a command that only reads, printing the store's note (an
 /// `immutable` fallback) to stderr.
 pub(crate) fn open_read_only(db: &Path) -> anyhow::Result<Store> {

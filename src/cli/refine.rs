@@ -21,8 +21,7 @@ use shatter::refine::{
 };
 use shatter::refine::{load, load_model_points};
 use shatter::refine::{CriticalMethod, FitOptions};
-use shatter::runner::{self, Progress, RunConfig};
-use shatter::sim::{simulate, RunOptions};
+use shatter::runner::{self, Progress};
 use shatter::store::campaign_results::{campaign_names, swept_keys};
 use shatter::store::{Store, Worker};
 
@@ -389,35 +388,12 @@ fn run_round(
         .filter(|&i| campaign.jobs[i].round == round)
         .collect();
     let jobs: Vec<&campaign::Job> = order.iter().map(|&i| &campaign.jobs[i]).collect();
-    let per_job = args.threads_per_job.map_or(1, |n| n as usize);
-    let cfg = RunConfig {
-        threads: args.jobs.map_or_else(
-            || (RunConfig::default().threads / per_job).max(1),
-            |n| n as usize,
-        ),
-        threads_per_job: per_job,
-        ..RunConfig::default()
-    };
+    let (cfg, sim) = super::pool_and_simulator(args.jobs, args.threads_per_job);
     let me = Worker::current();
     let mut progress = Progress::new(jobs.len());
     let path = store.path().to_path_buf();
-    let s = runner::run(
-        store,
-        &jobs,
-        None,
-        &me,
-        &cfg,
-        move |p| {
-            let opts = RunOptions {
-                threads: per_job,
-                ..RunOptions::default()
-            };
-            simulate(p, &opts)
-        },
-        &mut progress,
-        stop,
-    )
-    .with_context(|| format!("{db}: running round {round}"))?;
+    let s = runner::run(store, &jobs, None, &me, &cfg, sim, &mut progress, stop)
+        .with_context(|| format!("{db}: running round {round}"))?;
     progress.finish();
     println!(
         "  ran {} job(s) in {:.1} s: {} done, {} failed",

@@ -9,8 +9,7 @@ use anyhow::Context;
 
 use super::ExitError;
 use shatter::campaign::{self, Shard};
-use shatter::runner::{self, Backlog, Progress, RunConfig};
-use shatter::sim::{simulate, RunOptions};
+use shatter::runner::{self, Backlog, Progress};
 use shatter::store::{JobState, Store, Worker, REGISTER_CHUNK};
 
 /// Arguments of `shatter run`.
@@ -178,33 +177,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         println!("re-queued {retried} failed job(s)");
     }
 
-    let per_job = args.threads_per_job.map_or(1, |n| n as usize);
-    let cfg = RunConfig {
-        threads: args.jobs.map_or_else(
-            || (RunConfig::default().threads / per_job).max(1),
-            |n| n as usize,
-        ),
-        threads_per_job: per_job,
-        ..RunConfig::default()
-    };
+    let (cfg, sim) = super::pool_and_simulator(args.jobs, args.threads_per_job);
+    let per_job = cfg.threads_per_job;
     let mut progress = Progress::new(pending);
-    let summary = runner::run(
-        store,
-        &jobs,
-        backlog,
-        &me,
-        &cfg,
-        move |p| {
-            let opts = RunOptions {
-                threads: per_job,
-                ..RunOptions::default()
-            };
-            simulate(p, &opts)
-        },
-        &mut progress,
-        &stop,
-    )
-    .with_context(|| format!("{db}: running {name}"))?;
+    let summary = runner::run(store, &jobs, backlog, &me, &cfg, sim, &mut progress, &stop)
+        .with_context(|| format!("{db}: running {name}"))?;
     progress.finish();
 
     let s = &summary;
