@@ -1,11 +1,12 @@
 //! Job keys: the identity of an experiment. A key is the blake3 hash (hex) of the
-//! canonical JSON `{"model_version": MODEL_VERSION, "params": <every parameter>}`;
-//! object keys are sorted and floats print in shortest round-trip form, so the same
+//! canonical JSON `{"model_version": MODEL_VERSION, "params": <every parameter>}`
+//! (a key added to the model later is left out at its neutral value, see
+//! [`NEUTRAL_KEYS`]); object keys are sorted and floats print in shortest round-trip form, so the same
 //! parameter set gives the same key on any machine, in any campaign.
 
 use serde_json::{Map, Value};
 
-use crate::sim::{Params, MODEL_VERSION};
+use crate::sim::{Params, MODEL_VERSION, NEUTRAL_KEYS};
 
 /// The canonical JSON text that a job key hashes.
 pub fn canonical_json(params: &Params) -> String {
@@ -15,9 +16,15 @@ pub fn canonical_json(params: &Params) -> String {
 /// The canonical JSON text of `params` run by model version `version` (the key of a
 /// job stored by an older binary).
 pub fn canonical_json_of_version(params: &Params, version: u32) -> String {
+    let mut json = params.to_json();
+    for (key, neutral) in NEUTRAL_KEYS {
+        if json.get(key).and_then(Value::as_f64) == Some(neutral) {
+            json.remove(key);
+        }
+    }
     let mut top = Map::new();
     top.insert("model_version".into(), Value::from(version));
-    top.insert("params".into(), Value::Object(params.to_json()));
+    top.insert("params".into(), Value::Object(json));
     // serde_json's Map is a BTreeMap here (no `preserve_order`): keys come out sorted.
     Value::Object(top).to_string()
 }
@@ -169,6 +176,9 @@ mod tests {
             v0: 0.1 + 0.2,
             ..Params::default()
         };
+        // Every key, those of NEUTRAL_KEYS off their neutral value.
+        let mut p = p;
+        p.internal_damping = 1.0;
         let s = canonical_json(&p);
         assert!(s.starts_with("{\"model_version\":"), "{s}");
         assert!(s.contains("\"v0\":0.30000000000000004"), "{s}");
@@ -204,8 +214,8 @@ mod tests {
 
     /// Keys as the binary gave them before `Params` was touched by the surface work
     /// (read from the `jobs` table after `shatter run`): whatever shape `Params` takes
-    /// in the code, its canonical JSON, and so every key of every stored job, must not
-    /// change.
+    /// in the code and whatever keys join it at their neutral value, its canonical
+    /// JSON, and so every key of every stored job, must not change.
     #[test]
     fn keys_of_known_parameter_sets_never_change() {
         let default = Params::default();
@@ -250,5 +260,24 @@ mod tests {
         let mut base = p.clone();
         base.v0 = 1.0;
         assert_eq!(KeyTemplate::new(&base).job_key(&p), want);
+    }
+
+    /// `internal_damping` joined the model after jobs were stored: a key hashes it
+    /// only when it is on, and then in its place among the sorted keys.
+    #[test]
+    fn a_key_added_later_is_hashed_only_away_from_its_neutral_value() {
+        let mut p = Params::default();
+        assert!(!canonical_json(&p).contains("internal_damping"));
+        let k = job_key(&p);
+        p.internal_damping = 2000.0;
+        let text = canonical_json(&p);
+        assert!(
+            text.contains(r#""integrator":"gear","internal_damping":2000.0,"max_time""#),
+            "{text}"
+        );
+        assert_ne!(job_key(&p), k);
+        let mut base = p.clone();
+        base.v0 = 1.0;
+        assert_eq!(KeyTemplate::new(&base).job_key(&p), job_key(&p));
     }
 }

@@ -19,6 +19,7 @@ mod param_docs;
 mod params;
 #[cfg(test)]
 mod physics_tests;
+mod rigid;
 mod strength;
 mod world;
 
@@ -28,7 +29,7 @@ pub use error::SimError;
 pub use fragments::label_fragments;
 pub use observe::{Break, Fragment, RunOptions, RunResult, Sample, Snapshot, StopReason};
 pub use param_docs::{did_you_mean, param_doc, suggest_key, ParamDoc, PARAM_DOCS};
-pub use params::{Integrator, Lattice, Params, Strength, IMPACT_KEYS, MODEL_VERSION};
+pub use params::{Integrator, Lattice, Params, Strength, IMPACT_KEYS, MODEL_VERSION, NEUTRAL_KEYS};
 pub use strength::{beam_thresholds, weibull_cdf, Threshold};
 pub use world::{simulate, simulate_frames, stable_dt, Energies, FrameHook, World};
 

@@ -158,6 +158,12 @@ pub const PARAM_DOCS: &[ParamDoc] = &[
         "damping rate of the beams, on the relative velocity of their ends",
     ),
     d(
+        "internal_damping",
+        "1/s",
+        ">= 0",
+        "damping rate of each fragment's internal motion (rigid motions undamped)",
+    ),
+    d(
         "integrator",
         "-",
         "gear or verlet",

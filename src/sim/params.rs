@@ -90,6 +90,12 @@ pub struct Params {
     /// Damping rate of the beams, 1/s, on the relative velocity of the two ends
     /// (default: 0).
     pub beam_damping: f64,
+    /// Damping rate gamma of every fragment's internal motion, 1/s: each polygon
+    /// feels `-gamma m (v - u)` and `-gamma J (omega - omega_f)`, u and omega_f the
+    /// rigid motion of its fragment at its place, so rigid motions are not damped and
+    /// every fragment keeps its momentum and angular momentum (default: 0, the model
+    /// without it; a job key includes this key only when it is not 0).
+    pub internal_damping: f64,
     /// Time-integration scheme (default: gear).
     pub integrator: Integrator,
     /// Time step, s; 0 = the safe default from the stability bound (default: 0).
@@ -129,6 +135,7 @@ impl Default for Params {
             contact_damping: 2e4,
             plate_damping: 6e4,
             beam_damping: 0.0,
+            internal_damping: 0.0,
             integrator: Integrator::Gear,
             dt: 0.0,
             dt_factor: 0.3,
@@ -199,6 +206,12 @@ impl Default for Strength {
         }
     }
 }
+
+/// Keys added to the model after jobs had been stored, each with its neutral value:
+/// the value that is the model without it, bit for bit. The canonical JSON of a job
+/// (what its key hashes) leaves such a key out when it has its neutral value, so every
+/// job stored before the key existed keeps its key, and results do not change.
+pub const NEUTRAL_KEYS: [(&str, f64); 1] = [("internal_damping", 0.0)];
 
 /// Keys that describe the impact (set by a campaign's `[sweep]`, not its `[model]`).
 pub const IMPACT_KEYS: [&str; 4] = ["radius", "v0", "theta", "seed"];
@@ -321,6 +334,7 @@ impl Params {
             ("contact_damping", self.contact_damping),
             ("plate_damping", self.plate_damping),
             ("beam_damping", self.beam_damping),
+            ("internal_damping", self.internal_damping),
             ("weibull_k", self.strength.weibull_k),
             ("dt", self.dt),
             ("quiet_window", self.quiet_window),

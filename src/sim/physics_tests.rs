@@ -36,7 +36,7 @@ fn shaken(radius: f64, elastic: bool, amplitude: f64, set: &[(&str, &str)]) -> W
 }
 
 fn total(e: &Energies) -> f64 {
-    e.kinetic + e.beams + e.contacts + e.plate + e.broken
+    e.kinetic + e.beams + e.contacts + e.plate + e.broken + e.damped
 }
 
 /// Relative drifts of the total energy over 10^4 steps, sampled every 500 steps.
@@ -92,6 +92,71 @@ fn free_flight_conserves_momenta() {
     }
     let (p1, l1) = (w.momentum(), w.angular_momentum());
     eprintln!("momentum {p0:?} -> {p1:?}; angular {l0:.6e} -> {l1:.6e}");
+    assert!((p1 - p0).norm() < 1e-9 * scale, "{p0:?} {p1:?}");
+    assert!((l1 - l0).abs() < 1e-9 * l0.abs().max(scale), "{l0} {l1}");
+}
+
+/// The internal damping takes energy from the vibration only: with it on, a freely
+/// vibrating (and translating, spinning) disc keeps its momentum and angular momentum,
+/// the energy it takes is the energy the vibration loses (the balance closes), and
+/// after 10^4 steps at gamma dt ~ 1e-3 most of the vibration is gone while the rigid
+/// motion is untouched.
+#[test]
+fn internal_damping_takes_the_vibration_and_keeps_the_momenta() {
+    let mut w = shaken(
+        5.0,
+        true,
+        50.0,
+        &[("young_modulus", "100"), ("internal_damping", "0")],
+    );
+    let undamped = {
+        let (_, e) = energy_drift(&mut w);
+        e.kinetic + e.beams
+    };
+    let gamma = 1e-3 / shaken(5.0, true, 50.0, &[]).dt;
+    let set = [
+        ("young_modulus", "100"),
+        ("internal_damping", &*format!("{gamma}")),
+    ];
+    let mut w = shaken(5.0, true, 50.0, &set);
+    // A rigid motion on top: a drift and a spin about the disc's centre.
+    let n = w.len();
+    let c = w.positions().iter().fold(Vec2::zeros(), |a, b| a + b) / n as f64;
+    let spin = 20.0;
+    let dv: Vec<Vec2> = (0..n)
+        .map(|i| {
+            Vec2::new(
+                30.0 - spin * (w.positions()[i].y - c.y),
+                -40.0 + spin * (w.positions()[i].x - c.x),
+            )
+        })
+        .collect();
+    w.perturb(&dv, &vec![spin; n]);
+    let (p0, l0) = (w.momentum(), w.angular_momentum());
+    let e0 = total(&w.energies());
+    // The energy of the rigid motion, from the momenta about the centre of mass.
+    let rigid = {
+        let m: f64 = w.masses().iter().sum();
+        let x = (0..n).fold(Vec2::zeros(), |a, i| a + w.positions()[i] * w.masses()[i]) / m;
+        let v = p0 / m;
+        let j: f64 = (0..n)
+            .map(|i| w.masses()[i] * (w.positions()[i] - x).norm_squared() + w.inertias()[i])
+            .sum();
+        let l = l0 - m * (x.x * v.y - x.y * v.x);
+        0.5 * m * v.norm_squared() + 0.5 * l * l / j
+    };
+    let (worst, e) = energy_drift(&mut w);
+    let (p1, l1) = (w.momentum(), w.angular_momentum());
+    let scale = n as f64 * 50.0;
+    let left = e.kinetic + e.beams - rigid;
+    eprintln!(
+        "internal damping: e0 {e0:.4e}, rigid {rigid:.4e}, damped {:.4e}, vibration left {left:.3e} \
+         (undamped {undamped:.3e}); worst drift {worst:.2e}; p {p0:?} -> {p1:?}; L {l0:.6e} -> {l1:.6e}",
+        e.damped
+    );
+    assert!(worst < 1e-3, "energy balance {worst}");
+    assert!(e.damped > 0.5 * (e0 - rigid), "the vibration is damped");
+    assert!(left > 0.0 && left < 0.01 * (e0 - rigid), "{left}");
     assert!((p1 - p0).norm() < 1e-9 * scale, "{p0:?} {p1:?}");
     assert!((l1 - l0).abs() < 1e-9 * l0.abs().max(scale), "{l0} {l1}");
 }

@@ -25,6 +25,7 @@ use super::fragments::{fragment_table, label_fragments};
 use super::integrator::{correct, predict, Dof};
 use super::neighbors::{NeighborList, Pair, NO_BEAM, NO_EDGE};
 use super::observe::{Break, RunOptions, RunResult, Sample, Snapshot, StopReason};
+use super::rigid::RigidMotion;
 use super::strength::{beam_thresholds, Threshold};
 use super::{Integrator, Params, SimError, Vec2, MODEL_VERSION};
 
@@ -41,6 +42,8 @@ pub struct Energies {
     pub plate: f64,
     /// Energy lost with broken beams so far.
     pub broken: f64,
+    /// Energy taken by the internal damping so far (`internal_damping`).
+    pub damped: f64,
 }
 
 /// What the force loops read of one polygon, in one record: its current (predicted)
@@ -120,6 +123,8 @@ struct Scratch {
     hits: Vec<Hit>,
     /// Plate forces of the polygons touching the plate, dyn.
     plate: Vec<f64>,
+    /// Power taken by the internal damping from each damped polygon, erg/s.
+    damped: Vec<f64>,
     /// Clipping buffers.
     clip: Box<(ClipOutput, ClipOutput)>,
 }
@@ -287,6 +292,12 @@ pub struct World {
     pub plate_force: f64,
     /// Whether any polygon touched the plate in the last step.
     pub touching: bool,
+    /// The fragments' rigid motions, for the internal damping (None when it is off).
+    rigid: Option<RigidMotion>,
+    /// How many beams had broken when the fragments were last labelled.
+    rigid_breaks: usize,
+    /// Energy taken by the internal damping so far, erg.
+    pub e_damped: f64,
 }
 
 /// The time-step bound of a disc: `dt_factor / omega_max`, with `omega_max` the
@@ -461,8 +472,14 @@ impl World {
             e_broken: 0.0,
             plate_force: 0.0,
             touching: false,
+            rigid: None,
+            rigid_breaks: 0,
+            e_damped: 0.0,
             disc,
         };
+        if params.internal_damping > 0.0 {
+            w.rigid = Some(RigidMotion::new(n, &w.disc.beams, &w.broken));
+        }
         w.update_kinematics();
         Ok(w)
     }
@@ -585,6 +602,14 @@ impl World {
     fn step_on(&mut self, pool: Option<&ThreadPool>) {
         let scheme = self.params.integrator;
         self.predict_kinematics(pool, scheme);
+        if let Some(rigid) = &mut self.rigid {
+            if self.breaks.len() != self.rigid_breaks {
+                rigid.relabel(&self.disc.beams, &self.broken);
+                self.rigid_breaks = self.breaks.len();
+            }
+            let states = self.rec.iter().map(|r| (r.x, r.v, r.omega));
+            rigid.measure(&self.mass, &self.inertia, states);
+        }
         if self.neighbors.needs_rebuild(&self.pos) {
             let (s, a) = (&self.adj_start, &self.adj);
             let (r_eq, mass) = (&self.r_eq, &self.mass);
@@ -804,6 +829,7 @@ impl World {
         let h = 0.5 * self.dt * self.dt;
         let inv_dt = 1.0 / self.dt;
         let (mass, inertia, verts) = (&self.mass, &self.inertia, &self.verts);
+        let (rigid, gamma) = (self.rigid.as_ref(), self.params.internal_damping);
         let parts = (
             (&mut self.g[..], &mut self.load[..]),
             &mut self.rec[..],
@@ -816,17 +842,28 @@ impl World {
             &mut self.scratch,
             &|first, ((g, load), rec, (pos, psi)), s| {
                 s.plate.clear();
+                s.damped.clear();
                 let range = first..first + g.len();
                 let statics = mass[range.clone()].iter().zip(&inertia[range]);
                 let out = rec.iter_mut().zip(pos.iter_mut().zip(psi.iter_mut()));
                 let state = g.iter_mut().zip(load.iter_mut()).zip(statics);
-                for ((([x, y, p], l), (m, inertia)), (r, (pos, psi))) in state.zip(out) {
+                for (k, ((([x, y, p], l), (m, inertia)), (r, (pos, psi)))) in
+                    state.zip(out).enumerate()
+                {
                     if r.x.y - r.r_bound < 0.0 {
                         if let Some((f, c, _)) = plate_contact(&body(r, verts), ep, gp) {
                             s.plate.push(f);
                             l.f.y += f;
                             l.t += (c.x - r.x.x) * f;
                         }
+                    }
+                    if let Some((dv, dw)) =
+                        rigid.and_then(|rm| rm.relative(first + k, r.x, r.v, r.omega))
+                    {
+                        l.f -= dv * (gamma * *m);
+                        l.t -= dw * (gamma * *inertia);
+                        s.damped
+                            .push(gamma * (*m * dv.norm_squared() + *inertia * dw * dw));
                     }
                     let a = l.f / *m;
                     correct(scheme, x, a.x, h);
@@ -842,14 +879,19 @@ impl World {
         );
         let mut total = 0.0;
         let mut touching = false;
+        let mut power = 0.0;
         for s in &self.scratch {
             for &f in &s.plate {
                 touching = true;
                 total += f;
             }
+            for &q in &s.damped {
+                power += q;
+            }
         }
         self.plate_force = total;
         self.touching = touching;
+        self.e_damped += power * self.dt;
     }
 
     /// Kinetic energy of the current state, erg.
@@ -888,6 +930,7 @@ impl World {
         let mut e = Energies {
             kinetic: self.kinetic_energy(),
             broken: self.e_broken,
+            damped: self.e_damped,
             ..Default::default()
         };
         for (k, b) in self.disc.beams.iter().enumerate() {
@@ -946,6 +989,21 @@ impl World {
     /// Which beams are broken.
     pub fn broken(&self) -> &[bool] {
         &self.broken
+    }
+
+    /// The polygons' centres of mass, cm.
+    pub fn positions(&self) -> &[Vec2] {
+        &self.pos
+    }
+
+    /// The polygons' masses, g.
+    pub fn masses(&self) -> &[f64] {
+        &self.mass
+    }
+
+    /// The polygons' moments of inertia about their centres, g cm^2.
+    pub fn inertias(&self) -> &[f64] {
+        &self.inertia
     }
 
     fn snapshot(&self) -> Snapshot {
