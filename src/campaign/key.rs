@@ -218,7 +218,19 @@ mod tests {
     /// JSON, and so every key of every stored job, must not change.
     #[test]
     fn keys_of_known_parameter_sets_never_change() {
-        let default = Params::default();
+        // The defaults of model 3 (before the model-4 defaults of reports/PAPER.md).
+        let mut default = Params::default();
+        for (k, v) in [
+            ("young_modulus", "1e10"),
+            ("friction", "0.3"),
+            ("disorder", "0.8"),
+            ("eps_th", "0.022"),
+            ("theta_th", "0.55"),
+            ("weibull_k", "0"),
+            ("internal_damping", "0"),
+        ] {
+            default.set(k, v).unwrap();
+        }
         assert_eq!(
             canonical_json(&default),
             concat!(
@@ -236,7 +248,7 @@ mod tests {
             job_key(&default),
             "f42b580477ed5f73c957ec51233693d4dc7d3035681362165e0e62b91e44893b"
         );
-        let mut p = Params::default();
+        let mut p = default.clone();
         for (k, v) in [
             ("radius", "10"),
             ("v0", "400"),
@@ -266,7 +278,10 @@ mod tests {
     /// only when it is on, and then in its place among the sorted keys.
     #[test]
     fn a_key_added_later_is_hashed_only_away_from_its_neutral_value() {
-        let mut p = Params::default();
+        let mut p = Params {
+            internal_damping: 0.0,
+            ..Params::default()
+        };
         assert!(!canonical_json(&p).contains("internal_damping"));
         let k = job_key(&p);
         p.internal_damping = 2000.0;

@@ -67,7 +67,7 @@ pub struct Params {
     pub lattice: Lattice,
     /// Density rho, g/cm^3; every polygon is 1 cm thick (default: 5).
     pub density: f64,
-    /// Young's modulus E of the polygons (contact stiffness), dyn/cm^2 (default: 1e10).
+    /// Young's modulus E of the polygons (contact stiffness), dyn/cm^2 (default: 5e9).
     pub young_modulus: f64,
     /// Young's modulus E_b of the beams, dyn/cm^2 (default: 1e10).
     pub beam_modulus: f64,
@@ -77,7 +77,7 @@ pub struct Params {
     #[serde(flatten)]
     pub strength: Strength,
     /// Coulomb friction coefficient mu between polygons; the plate is frictionless
-    /// (default: 0.3).
+    /// (default: 0).
     pub friction: f64,
     /// Tangential spring of the Cundall-Strack friction, as a fraction of E * 1 cm
     /// (default: 0.25).
@@ -93,8 +93,11 @@ pub struct Params {
     /// Damping rate gamma of every fragment's internal motion, 1/s: each polygon
     /// feels `-gamma m (v - u)` and `-gamma J (omega - omega_f)`, u and omega_f the
     /// rigid motion of its fragment at its place, so rigid motions are not damped and
-    /// every fragment keeps its momentum and angular momentum (default: 0, the model
-    /// without it; a job key includes this key only when it is not 0).
+    /// every fragment keeps its momentum and angular momentum (default: 2000; 0 is the
+    /// model without it, and a job key includes this key only when it is not 0).
+    /// A stored parameter set without the key (one stored before the key existed) ran
+    /// without it: missing, it reads 0, not the default.
+    #[serde(default)]
     pub internal_damping: f64,
     /// Time-integration scheme (default: gear).
     pub integrator: Integrator,
@@ -126,16 +129,16 @@ impl Default for Params {
             seed: 1,
             lattice: Lattice::default(),
             density: 5.0,
-            young_modulus: 1e10,
+            young_modulus: 5e9,
             beam_modulus: 1e10,
             plate_modulus: 1e11,
             strength: Strength::default(),
-            friction: 0.3,
+            friction: 0.0,
             tangential_ratio: 0.25,
             contact_damping: 2e4,
             plate_damping: 6e4,
             beam_damping: 0.0,
-            internal_damping: 0.0,
+            internal_damping: 2000.0,
             integrator: Integrator::Gear,
             dt: 0.0,
             dt_factor: 0.3,
@@ -154,7 +157,7 @@ impl Default for Params {
 pub struct Lattice {
     /// Side `a` of the lattice cells, i.e. the typical polygon size, cm (default: 1).
     pub polygon_size: f64,
-    /// Disorder xi of the vectorizable random lattice, 0 < xi <= 1 (default: 0.8).
+    /// Disorder xi of the vectorizable random lattice, 0 < xi <= 1 (default: 0.5).
     pub disorder: f64,
     /// Clipped boundary pieces smaller than this fraction of a^2 are dropped (default: 0.1).
     pub min_cell_fraction: f64,
@@ -166,7 +169,7 @@ impl Default for Lattice {
     fn default() -> Self {
         Lattice {
             polygon_size: 1.0,
-            disorder: 0.8,
+            disorder: 0.5,
             min_cell_fraction: 0.1,
             circle_segments: 128,
         }
@@ -178,15 +181,15 @@ impl Default for Lattice {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Strength {
-    /// Breaking threshold of the axial strain, dimensionless (default: 0.022; see the
+    /// Breaking threshold of the axial strain, dimensionless (default: 0.0075; see the
     /// calibration in reports/PAPER.md).
     pub eps_th: f64,
-    /// Breaking threshold of the end rotation, degrees (default: 0.55; see the
+    /// Breaking threshold of the end rotation, degrees (default: 0.275; see the
     /// calibration in reports/PAPER.md).
     pub theta_th: f64,
     /// Shape k of the Weibull strength disorder: every beam draws its own thresholds
     /// from Weibull laws of scales `eps_th` and `theta_th` and shape k (large k = low
-    /// disorder); 0 = every beam has the scales themselves (default: 0).
+    /// disorder); 0 = every beam has the scales themselves (default: 3).
     pub weibull_k: f64,
     /// Only stretching (eps > 0) counts towards the strain term of the breaking rule
     /// (default: true, the papers' variant).
@@ -198,9 +201,9 @@ pub struct Strength {
 impl Default for Strength {
     fn default() -> Self {
         Strength {
-            eps_th: 0.022,
-            theta_th: 0.55,
-            weibull_k: 0.0,
+            eps_th: 0.0075,
+            theta_th: 0.275,
+            weibull_k: 3.0,
             tension_only: true,
             breaking: true,
         }
@@ -485,12 +488,12 @@ mod tests {
         assert!(
             text.starts_with(concat!(
                 r#"{"radius":30.0,"v0":250.0,"theta":90.0,"seed":1,"polygon_size":1.0,"#,
-                r#""disorder":0.8,"min_cell_fraction":0.1,"circle_segments":128,"density":5.0,"#
+                r#""disorder":0.5,"min_cell_fraction":0.1,"circle_segments":128,"density":5.0,"#
             )),
             "{text}"
         );
         assert!(
-            text.contains(r#""plate_modulus":100000000000.0,"eps_th":0.022,"theta_th":0.55,"weibull_k":0.0,"tension_only":true,"breaking":true,"friction":0.3,"#),
+            text.contains(r#""plate_modulus":100000000000.0,"eps_th":0.0075,"theta_th":0.275,"weibull_k":3.0,"tension_only":true,"breaking":true,"friction":0.0,"#),
             "{text}"
         );
         // Stored parameters with a key this binary does not know are refused.
@@ -502,7 +505,16 @@ mod tests {
         let mut m = json;
         m.remove("eps_th");
         m.remove("v0");
-        let p: Params = serde_json::from_value(Value::Object(m)).unwrap();
+        let p: Params = serde_json::from_value(Value::Object(m.clone())).unwrap();
         assert_eq!(p, Params::default());
+        // But a key of NEUTRAL_KEYS left out (a set stored before the key existed)
+        // takes its neutral value: those runs ran without it.
+        for (key, neutral) in NEUTRAL_KEYS {
+            assert!(Params::default().to_json()[key].as_f64() != Some(neutral));
+            let mut stored = m.clone();
+            stored.remove(key);
+            let p: Params = serde_json::from_value(Value::Object(stored)).unwrap();
+            assert_eq!(p.to_json()[key].as_f64(), Some(neutral), "{key}");
+        }
     }
 }

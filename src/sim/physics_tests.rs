@@ -7,7 +7,8 @@ use rand_chacha::ChaCha8Rng;
 
 use super::*;
 
-/// A disc far above the plate, barely moving, then shaken with random velocities.
+/// A disc far above the plate, barely moving, then shaken with random velocities;
+/// `elastic`: no breaking and no damping (before the keys `set`).
 fn shaken(radius: f64, elastic: bool, amplitude: f64, set: &[(&str, &str)]) -> World {
     let mut p = Params {
         radius,
@@ -15,14 +16,15 @@ fn shaken(radius: f64, elastic: bool, amplitude: f64, set: &[(&str, &str)]) -> W
         theta: 1e-3,
         ..Params::default()
     };
-    for (k, v) in set {
-        p.set(k, v).unwrap();
-    }
     if elastic {
         p.strength.breaking = false;
         p.contact_damping = 0.0;
         p.plate_damping = 0.0;
         p.beam_damping = 0.0;
+        p.internal_damping = 0.0;
+    }
+    for (k, v) in set {
+        p.set(k, v).unwrap();
     }
     let mut w = World::new(&p).unwrap();
     w.shift(Vec2::new(0.0, 10.0 * radius));
@@ -160,6 +162,17 @@ fn internal_damping_takes_the_vibration_and_keeps_the_momenta() {
     assert!((p1 - p0).norm() < 1e-9 * scale, "{p0:?} {p1:?}");
     assert!((l1 - l0).abs() < 1e-9 * l0.abs().max(scale), "{l0} {l1}");
 }
+
+/// The parameters of model 3 where the model-4 defaults differ (reports/PAPER.md).
+const MODEL_3: [(&str, &str); 7] = [
+    ("young_modulus", "1e10"),
+    ("friction", "0.3"),
+    ("disorder", "0.8"),
+    ("eps_th", "0.022"),
+    ("theta_th", "0.55"),
+    ("weibull_k", "0"),
+    ("internal_damping", "0"),
+];
 
 fn run(radius: f64, v0: f64, seed: u64, set: &[(&str, &str)]) -> RunResult {
     let mut p = Params {
@@ -323,7 +336,7 @@ fn without_disorder_the_reference_run_is_reproduced_to_the_bit() {
         MODEL_VERSION, 4,
         "new model version: update the reference figures"
     );
-    let r = run(8.0, 1500.0, 2, &[("weibull_k", "0")]);
+    let r = run(8.0, 1500.0, 2, &MODEL_3);
     assert_eq!((r.n_polygons, r.n_beams), (221, 606));
     assert_eq!((r.n_broken, r.n_fragments, r.steps), (425, 104, 15036));
     assert_eq!(r.m_max.to_bits(), 76.05739665569999f64.to_bits());
@@ -411,7 +424,8 @@ fn frames_come_on_schedule_and_change_nothing() {
 
 /// One run split over 1, 2 and 3 threads gives the same results bit for bit: every
 /// observable, the fragment of every polygon, and the whole state at two times (a
-/// breaking impact, oblique, with beam damping, so that every force path is used).
+/// breaking impact, oblique, with beam and internal damping, so that every force path
+/// is used).
 #[test]
 fn the_thread_count_changes_no_bit() {
     let p = Params {
@@ -420,6 +434,7 @@ fn the_thread_count_changes_no_bit() {
         theta: 70.0,
         seed: 2,
         beam_damping: 1e3,
+        internal_damping: 2e3,
         ..Params::default()
     };
     let bits = |s: &Snapshot| {
