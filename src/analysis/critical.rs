@@ -13,6 +13,20 @@
 //! of the replicates is the error. At fixed theta the location in v_n = v0 sin(theta)
 //! is the same point scaled, and the critical specific energy is E0/m_tot = v0_c^2 / 2.
 //!
+//! On a grid that `shatter refine` made denser (some points `refined`, at least four
+//! of the sweep's own), the same features are located on the mean curve smoothed by a
+//! local quadratic regression with a tricube kernel ([`smoothed_location`]): the peak
+//! is the maximum of the smoothed curve, the inflection the minimum of its slope. The
+//! kernel's half-width (the bandwidth, in the fit's abscissa) is the span of the
+//! bracket of the extremum on the sweep's own grid, fixed from the full data for
+//! every bootstrap replicate, so that refined points add data to a window that does
+//! not narrow or jump, and the error falls as they come in; a replicate is looked for
+//! within one bandwidth of the estimate (one whose feature lies beyond fails and is
+//! counted in `failed`). (A parabola through a
+//! fixed number of points would narrow with each round; one through every point
+//! between own grid points jumps with the noisy grid maximum, and a replicate's
+//! vertex often left its window.) On the sweep's own grid nothing changes.
+//!
 //! Each location is checked against the grid it came from ([`GridCheck`]): the
 //! *bracket* of the grid extremum (the grid maximum of a peak, the steepest grid
 //! segment of an inflection) is the interval between its neighbours on the curve; an
@@ -91,6 +105,9 @@ pub struct Location {
     pub replicates: usize,
     /// Replicates in which the feature could not be located (excluded).
     pub failed: usize,
+    /// The smoother's bandwidth on a refined grid, in the fit's abscissa (ln v0 by
+    /// default); `None` on the sweep's own grid.
+    pub bandwidth: Option<f64>,
 }
 
 /// Locates `feature` on the mean curve of `grid` (grid points in any order; at least
@@ -137,15 +154,25 @@ pub fn locate(grid: &[GridPoint], feature: Feature, opts: &LocateOptions) -> Res
         .map(|g| mean(&g.values).unwrap_or(0.0))
         .collect();
     let refined: Vec<bool> = grid.iter().map(|g| g.refined).collect();
-    let best = locate_on_curve(&u, &means, &refined, feature, opts.window)?;
+    // On a refined grid, the smoother's bandwidth comes from the full data and stays
+    // the same in every bootstrap replicate.
+    let bandwidth = is_refined(&refined).then(|| refined_bandwidth(&u, &means, &refined, feature));
+    let best = match bandwidth {
+        Some(h) => smoothed_location(&u, &means, h, feature, None)?,
+        None => locate_on_curve(&u, &means, feature, opts.window)?,
+    };
     let spread = bootstrap(opts.bootstrap, opts.seed, |rs: &mut Resampler| {
         let m: Vec<f64> = grid
             .iter()
             .map(|g| mean(&rs.resample(&g.values)).unwrap_or(0.0))
             .collect();
-        locate_on_curve(&u, &m, &refined, feature, opts.window)
-            .ok()
-            .map(|t| vec![to_v0(t)])
+        match bandwidth {
+            // A replicate is looked for within the kernel's reach of the estimate.
+            Some(h) => smoothed_location(&u, &m, h, feature, Some((best - h, best + h))),
+            None => locate_on_curve(&u, &m, feature, opts.window),
+        }
+        .ok()
+        .map(|t| vec![to_v0(t)])
     })?;
     // A grid point with a single value cannot move under the resampling: the spread
     // would understate the error (zero with one seed everywhere), so there is none.
@@ -155,6 +182,7 @@ pub fn locate(grid: &[GridPoint], feature: Feature, opts: &LocateOptions) -> Res
         v0_err: if covered { spread.std[0] } else { f64::NAN },
         replicates: spread.replicates,
         failed: spread.failed,
+        bandwidth,
     })
 }
 
@@ -282,19 +310,9 @@ fn grid_check(
     })
 }
 
-/// Locates the feature on one curve `y(u)` (u sorted ascending); returns u. Where
-/// refinement added points (`refined`), the window keeps the span of `window` points
-/// of the sweep's own grid and takes in every point inside it ([`refined_location`]).
-fn locate_on_curve(
-    u: &[f64],
-    y: &[f64],
-    refined: &[bool],
-    feature: Feature,
-    window: usize,
-) -> Result<f64> {
-    if refined.iter().any(|&r| r) && refined.iter().filter(|&&r| !r).count() >= 4 {
-        return refined_location(u, y, refined, feature, window);
-    }
+/// Locates the feature on one curve `y(u)` (u sorted ascending) of the sweep's own
+/// grid; returns u.
+fn locate_on_curve(u: &[f64], y: &[f64], feature: Feature, window: usize) -> Result<f64> {
     match feature {
         Feature::Peak => vertex_near_extremum(u, y, window, true),
         Feature::SteepestDescent => {
@@ -309,112 +327,195 @@ fn locate_on_curve(
     }
 }
 
-/// Own-grid points (a peak) or segments (the inflection) whose span is the window of
-/// a refined curve.
-const REFINED_WINDOW: usize = 3;
+/// Whether a grid is refined: refinement added points (`refined`) and the sweep's own
+/// grid keeps at least 4.
+fn is_refined(refined: &[bool]) -> bool {
+    refined.iter().any(|&r| r) && refined.iter().filter(|&&r| !r).count() >= 4
+}
 
-/// The feature on a curve that refinement made denser: the window is the span of the
-/// `window` points of the sweep's own grid (the points not `refined`) around the
-/// extremum, as without refinement, and every point inside it enters the fit, so that
-/// refined points add data to the same window instead of narrowing it. A peak is the
-/// vertex of the least-squares parabola through them; the inflection, where a slope
-/// between close noisy points would be noise, is the inflection of a least-squares
-/// cubic over the span of the `window` own-grid segments around the steepest one.
-fn refined_location(
+/// The bandwidth of the smoother on a refined grid (in the fit's abscissa): the span
+/// of the bracket of the extremum on the sweep's own grid (the points not `refined`):
+/// from the own point below the largest own mean to the one above it (a peak), or
+/// between the midpoints of the own segments either side of the steepest own segment
+/// (the inflection). At an edge of the own grid, where one side is missing, twice the
+/// side there is.
+fn refined_bandwidth(u: &[f64], y: &[f64], refined: &[bool], feature: Feature) -> f64 {
+    let own: Vec<usize> = (0..u.len()).filter(|&i| !refined[i]).collect();
+    let (x, v): (Vec<f64>, Vec<f64>) = match feature {
+        Feature::Peak => (
+            own.iter().map(|&i| u[i]).collect(),
+            own.iter().map(|&i| y[i]).collect(),
+        ),
+        Feature::SteepestDescent => own
+            .windows(2)
+            .map(|w| {
+                (
+                    0.5 * (u[w[0]] + u[w[1]]),
+                    -(y[w[1]] - y[w[0]]) / (u[w[1]] - u[w[0]]),
+                )
+            })
+            .unzip(),
+    };
+    let n = x.len();
+    let i = (0..n)
+        .max_by(|&a, &b| v[a].total_cmp(&v[b]))
+        .expect("a refined grid has own points");
+    let (lo, hi) = (i.saturating_sub(1), (i + 1).min(n - 1));
+    let span = x[hi] - x[lo];
+    if lo == i || hi == i {
+        2.0 * span
+    } else {
+        span
+    }
+}
+
+/// Steps of the scan per bandwidth.
+const SCAN_STEPS: f64 = 50.0;
+
+/// The feature on a refined grid: the mean curve `y(u)` is smoothed by a local
+/// quadratic regression with the tricube kernel of half-width `h` (every point within
+/// `h` of the abscissa enters, weighted by `(1 - (d/h)^3)^3`); the peak is the
+/// maximum of the smoothed curve, the inflection the minimum of its slope. They are
+/// found on a scan of step `h / 50` over the curve, refined by a parabola through the
+/// three scan values around the best; the local fit needs two points on each side
+/// with weight. The best at the first or last abscissa where the fit exists is not
+/// bracketed. Refined points thus add data to a window of fixed width, which does not
+/// narrow as the grid gets denser. With `range`, the scan covers only that interval
+/// of u (a bootstrap replicate is looked for within one bandwidth of the estimate, so
+/// that a replicate whose maximum jumps to a distant bump of a flat curve fails, and
+/// is counted as failed, instead of dominating the spread).
+fn smoothed_location(
     u: &[f64],
     y: &[f64],
-    refined: &[bool],
+    h: f64,
     feature: Feature,
-    window: usize,
+    range: Option<(f64, f64)>,
 ) -> Result<f64> {
     let what = "critical point";
-    let own: Vec<usize> = (0..u.len()).filter(|&i| !refined[i]).collect();
-    let n = own.len();
-    let (lo, hi) = match feature {
-        Feature::Peak => {
-            // The extremum among all points; the window of own points around it.
-            let i = (0..u.len())
-                .max_by(|&a, &b| y[a].total_cmp(&y[b]))
-                .expect("non-empty curve");
-            if i == 0 || i == u.len() - 1 {
-                return Err(AnalysisError::NotBracketed {
-                    what,
-                    reason: format!(
-                        "the maximum is at the {} grid point",
-                        if i == 0 { "first" } else { "last" }
-                    ),
-                });
-            }
-            let p = own.partition_point(|&j| u[j] < u[i]);
-            let k = REFINED_WINDOW.min(window).min(n);
-            let start = p.saturating_sub(k / 2).min(n - k);
-            (u[own[start]], u[own[start + k - 1]])
-        }
-        Feature::SteepestDescent => {
-            // The steepest segment of the own grid; the span of the window of own
-            // segments around it.
-            let slope: Vec<f64> = own
-                .windows(2)
-                .map(|w| (y[w[1]] - y[w[0]]) / (u[w[1]] - u[w[0]]))
-                .collect();
-            let m = slope.len();
-            let i = (0..m)
-                .min_by(|&a, &b| slope[a].total_cmp(&slope[b]))
-                .expect("non-empty curve");
-            if i == 0 || i == m - 1 {
-                return Err(AnalysisError::NotBracketed {
-                    what,
-                    reason: format!(
-                        "the steepest slope is at the {} grid point",
-                        if i == 0 { "first" } else { "last" }
-                    ),
-                });
-            }
-            let k = REFINED_WINDOW.min(window).min(m);
-            let start = i.saturating_sub(k / 2).min(m - k);
-            (u[own[start]], u[own[start + k]])
-        }
+    let kind = match feature {
+        Feature::Peak => "maximum",
+        Feature::SteepestDescent => "steepest descent",
     };
-    let sel: Vec<usize> = (0..u.len()).filter(|&j| u[j] >= lo && u[j] <= hi).collect();
-    let us: Vec<f64> = sel.iter().map(|&j| u[j]).collect();
-    let ys: Vec<f64> = sel.iter().map(|&j| y[j]).collect();
-    let (t, kind) = match feature {
-        Feature::Peak => {
-            let p = polyfit(&us, &ys, 2)?;
-            let c2 = p.coeffs[2];
-            if c2 >= 0.0 {
-                return Err(AnalysisError::NotBracketed {
-                    what,
-                    reason: "the local parabola around the maximum has no maximum".into(),
-                });
-            }
-            (p.x_ref - p.coeffs[1] / (2.0 * c2), "maximum")
-        }
-        Feature::SteepestDescent => {
-            let p = polyfit(&us, &ys, 3)?;
-            let (c2, c3) = (p.coeffs[2], p.coeffs[3]);
-            // The slope c1 + 2 c2 t + 3 c3 t^2 has its minimum where c3 > 0.
-            let t = p.x_ref - c2 / (3.0 * c3);
-            let slope = p.coeffs[1] + 2.0 * c2 * (t - p.x_ref) + 3.0 * c3 * (t - p.x_ref).powi(2);
-            if c3 <= 0.0 || slope >= 0.0 {
-                return Err(AnalysisError::NotBracketed {
-                    what,
-                    reason: "the local cubic has no steepest descent".into(),
-                });
-            }
-            (t, "steepest descent")
-        }
-    };
-    if t < lo || t > hi {
-        return Err(AnalysisError::NotBracketed {
+    if !(h > 0.0 && h.is_finite()) || u.len() < 4 {
+        return Err(AnalysisError::Degenerate {
             what,
-            reason: format!(
-                "the local fit's {kind} falls outside its window of {} points",
-                sel.len()
-            ),
+            reason: format!("no bandwidth for the smoother ({h})"),
         });
     }
-    Ok(t)
+    let step = h / SCAN_STEPS;
+    let (first, last) = match range {
+        Some((lo, hi)) => (lo.max(u[0]), hi.min(u[u.len() - 1])),
+        None => (u[0], u[u.len() - 1]),
+    };
+    if last <= first {
+        return Err(AnalysisError::NotBracketed {
+            what,
+            reason: "the scan range lies outside the curve".into(),
+        });
+    }
+    let steps = ((last - first) / step).floor() as usize;
+    // The smoothed value (a peak) or minus the smoothed slope (the inflection).
+    let score = |c: f64| -> Option<f64> {
+        let p = local_quadratic(u, y, c, h)?;
+        Some(match feature {
+            Feature::Peak => p[0],
+            Feature::SteepestDescent => -p[1] / h,
+        })
+    };
+    let scores: Vec<Option<f64>> = (0..=steps)
+        .map(|k| score(first + step * k as f64))
+        .collect();
+    let valid: Vec<usize> = (0..scores.len()).filter(|&k| scores[k].is_some()).collect();
+    let (Some(&k_first), Some(&k_last)) = (valid.first(), valid.last()) else {
+        return Err(AnalysisError::TooFewPoints {
+            what,
+            need: 4,
+            got: u.len(),
+        });
+    };
+    let k = valid
+        .iter()
+        .copied()
+        .max_by(|&a, &b| {
+            scores[a]
+                .unwrap_or(f64::MIN)
+                .total_cmp(&scores[b].unwrap_or(f64::MIN))
+        })
+        .expect("a valid scan point");
+    let (Some(a), Some(b), Some(c)) = (
+        scores.get(k.wrapping_sub(1)).copied().flatten(),
+        scores[k],
+        scores.get(k + 1).copied().flatten(),
+    ) else {
+        return Err(AnalysisError::NotBracketed {
+            what,
+            reason: if k == k_first || k == k_last {
+                format!(
+                    "the smoothed curve's {kind} is at its {} end",
+                    if k == k_first { "low" } else { "high" }
+                )
+            } else {
+                format!(
+                    "the smoothed curve's {kind} is next to a stretch too sparse for the local fit"
+                )
+            },
+        });
+    };
+    let den = a - 2.0 * b + c;
+    let offset = if den < 0.0 { 0.5 * (a - c) / den } else { 0.0 };
+    Ok(first + step * (k as f64 + offset))
+}
+
+/// The tricube-weighted least-squares quadratic in `(u - c) / h` over the points
+/// within `h` of `c`: `[p0, p1, p2]`, or `None` without two points with weight on each
+/// side of `c` or with a singular system.
+fn local_quadratic(u: &[f64], y: &[f64], c: f64, h: f64) -> Option<[f64; 3]> {
+    let (mut below, mut above) = (0usize, 0usize);
+    let mut s = [0.0f64; 5];
+    let mut t = [0.0f64; 3];
+    for (&ui, &yi) in u.iter().zip(y) {
+        let d = (ui - c) / h;
+        if d.abs() >= 1.0 {
+            continue;
+        }
+        let w = (1.0 - d.abs().powi(3)).powi(3);
+        if d < 0.0 {
+            below += 1;
+        } else if d > 0.0 {
+            above += 1;
+        }
+        let mut dk = w;
+        for (k, sk) in s.iter_mut().enumerate() {
+            *sk += dk;
+            if k < 3 {
+                t[k] += dk * yi;
+            }
+            dk *= d;
+        }
+    }
+    if below < 2 || above < 2 {
+        return None;
+    }
+    // The normal equations, by Cramer's rule (3 x 3, scaled abscissa).
+    let m = [[s[0], s[1], s[2]], [s[1], s[2], s[3]], [s[2], s[3], s[4]]];
+    let det3 = |m: &[[f64; 3]; 3]| {
+        m[0][0] * (m[1][1] * m[2][2] - m[1][2] * m[2][1])
+            - m[0][1] * (m[1][0] * m[2][2] - m[1][2] * m[2][0])
+            + m[0][2] * (m[1][0] * m[2][1] - m[1][1] * m[2][0])
+    };
+    let det = det3(&m);
+    if det.is_nan() || det.abs() <= 1e-12 * s[0].powi(3) {
+        return None;
+    }
+    let mut p = [0.0; 3];
+    for (j, pj) in p.iter_mut().enumerate() {
+        let mut mj = m;
+        for (row, tr) in mj.iter_mut().zip(t) {
+            row[j] = tr;
+        }
+        *pj = det3(&mj) / det;
+    }
+    Some(p)
 }
 
 /// Vertex of the parabola through the `window` points around the largest (`max`) or
@@ -542,6 +643,9 @@ pub struct CriticalPoint {
     pub replicates: usize,
     /// Bootstrap replicates that failed (feature not bracketed).
     pub failed: usize,
+    /// The smoother's bandwidth on a refined grid (ln v0 with the default axis; see
+    /// [`Location::bandwidth`]); `None` on the sweep's own grid.
+    pub bandwidth: Option<f64>,
     /// How the estimate sits on the grid: the bracket of the grid extremum, the grid
     /// interval around the estimate and the flags.
     pub grid: GridCheck,
@@ -602,6 +706,7 @@ pub fn critical_point(
         grid_points: grid.len(),
         replicates: loc.replicates,
         failed: loc.failed,
+        bandwidth: loc.bandwidth,
         grid: check,
     })
 }
@@ -812,6 +917,65 @@ mod tests {
         .unwrap();
         assert_eq!(i.edge, None);
         assert!(i.lo < 231.0 && 231.0 < i.hi, "{i:?}");
+    }
+
+    /// A refined sweep: the own grid of `sweep` plus refined velocities every `step`
+    /// cm/s in 180-370 (about the smoother's support around 257 cm/s), with the same
+    /// curves and noise.
+    fn refined_sweep(vc: f64, noise: f64, step: usize) -> Vec<CriticalRun> {
+        let mut runs = sweep(vc, noise, 4);
+        let mut rs = Resampler::new(11);
+        for v in (180..=370).step_by(step).filter(|v| v % 50 != 0) {
+            let v0 = v as f64;
+            let z = (v0 / vc).ln() / 0.35;
+            for _ in 0..5 {
+                runs.push(CriticalRun {
+                    v0,
+                    m_max: 1.0 / (1.0 + (v0 / vc).powi(3)) + noise * rs.normal(),
+                    m_2nd: 0.25 * (-0.5 * z * z).exp() + noise * rs.normal(),
+                    m2_over_m1: 0.1 * (-0.5 * (z / 1.2).powi(2)).exp() + 0.4 * noise * rs.normal(),
+                    refined: true,
+                });
+            }
+        }
+        runs
+    }
+
+    /// On a refined grid the smoother locates every criterion near the truth, with a
+    /// bandwidth fixed by the own grid, and its error falls as refinement adds points.
+    #[test]
+    fn a_refined_grid_is_located_by_the_smoother_and_its_error_falls() {
+        let opts = LocateOptions::default();
+        for method in CriticalMethod::ALL {
+            let own = critical_point(&sweep(257.0, 0.02, 4), 90.0, method, &opts).unwrap();
+            assert_eq!(own.bandwidth, None);
+            let sparse =
+                critical_point(&refined_sweep(257.0, 0.02, 20), 90.0, method, &opts).unwrap();
+            let dense =
+                critical_point(&refined_sweep(257.0, 0.02, 5), 90.0, method, &opts).unwrap();
+            println!(
+                "{}: own {:.1} +- {:.1}, refined every 20: {:.1} +- {:.1}, every 5: {:.1} +- {:.1}",
+                method.name(),
+                own.v0_c,
+                own.v0_c_err,
+                sparse.v0_c,
+                sparse.v0_c_err,
+                dense.v0_c,
+                dense.v0_c_err
+            );
+            // The bracket of the own grid's extremum: 200-300 cm/s (peak) or the
+            // midpoints of the neighbouring segments (inflection), in ln v0.
+            let h = dense.bandwidth.unwrap();
+            assert!(h > 0.2 && h < 0.6, "{h}");
+            assert_eq!(sparse.bandwidth, dense.bandwidth);
+            assert!(
+                (dense.v0_c - 257.0).abs() < 3.0 * dense.v0_c_err + 5.0,
+                "{dense:?}"
+            );
+            assert!(dense.v0_c_err < sparse.v0_c_err, "{sparse:?} {dense:?}");
+            assert!(dense.v0_c_err < own.v0_c_err, "{own:?} {dense:?}");
+            assert_eq!(dense.failed, 0, "{dense:?}");
+        }
     }
 
     #[test]

@@ -2,19 +2,26 @@
 //! velocities so that each (R, theta) group's critical points are located on a grid
 //! fine enough around them.
 //!
-//! Per criterion, the interval to refine is the bracket of its grid extremum (the grid
-//! points either side of the grid maximum of a peak, or of the steepest segment of the
-//! inflection; see [`GridBracket`]), widened to take in the estimate where it lies
-//! outside. A criterion that cannot be located because its extremum is at the edge of
-//! the grid is refined between the edge's neighbour and one grid step (in ln v) beyond
-//! the edge. Into that interval go `points` velocities, one at a time, each in the
-//! middle of the widest gap between the velocities there are (the grid and those just
-//! added), ties going to the gap nearest the estimate (or the grid extremum), then to
-//! the lower one. A new velocity is rounded to a short decimal (a step of 1, 2 or 5
-//! times a power of ten, at most a tenth of its gap) and never lies closer than
-//! `min_spacing` to another; a gap too narrow for that is full. The same grid and
-//! options give the same velocities. Everything here is in the units of the sweep's
-//! velocity axis (v0 or v_n, cm/s).
+//! Per located criterion, the interval to refine is the bracket of its grid extremum
+//! (the grid points either side of the grid maximum of a peak, or of the steepest
+//! segment of the inflection; see [`GridBracket`]) joined with the middle of the
+//! window the locator draws its data from: the estimate times `exp(+-h/2)`, where `h`
+//! is the bandwidth of the smoother on a refined grid (see [`super::critical`]) or,
+//! on the sweep's own grid, the bracket's width in ln v (the bandwidth the first
+//! refined location will have). New points thus spread over the window that
+//! determines the estimate, not only next to the noisy grid maximum, and each round
+//! shrinks the bootstrap error. A criterion that cannot be located because its
+//! extremum is at the edge of the grid is refined between the edge's neighbour and
+//! one grid step (in ln v) beyond the edge; one not located for another reason (too
+//! many failed bootstrap replicates, say), in its bracket. Into that interval go
+//! `points` velocities, one at a time, each in the middle of the widest part of a gap
+//! between the velocities there are (the grid and those just added) that lies in the
+//! interval, ties going to the part nearest the estimate (or the grid extremum), then
+//! to the lower one. A new velocity is rounded to a short decimal (a step of 1, 2 or 5
+//! times a power of ten, at most a tenth of its part of the gap) and never lies
+//! closer than `min_spacing` to another; a gap too narrow for that is full. The same
+//! grid and options give the same velocities. Everything here is in the units of the
+//! sweep's velocity axis (v0 or v_n, cm/s).
 
 use super::critical::{
     critical_bracket, critical_point, CriticalMethod, CriticalPoint, CriticalRun, Edge,
@@ -148,9 +155,14 @@ pub fn need(state: &CriterionState, opts: &RefineOptions, scale: f64) -> Need {
                     return Need::Done { err: c.v0_c_err };
                 }
             }
+            // The bracket and the middle of the smoother's window around the estimate
+            // (half its bandwidth either side; on the sweep's own grid, the bracket's
+            // width).
+            let h = c.bandwidth.unwrap_or((b.hi / b.lo).ln());
+            let half = (0.5 * h).exp();
             Need::Refine {
-                lo: b.lo.min(c.v0_c) * scale,
-                hi: b.hi.max(c.v0_c) * scale,
+                lo: b.lo.min(c.v0_c / half) * scale,
+                hi: b.hi.max(c.v0_c * half) * scale,
                 centre: c.v0_c * scale,
             }
         }
@@ -201,25 +213,20 @@ pub fn propose(
                 }
             }
         }
-        // The interval snapped outwards to the grid.
-        let a = grid.iter().copied().rfind(|&g| g <= lo).unwrap_or(grid[0]);
-        let b = grid
-            .iter()
-            .copied()
-            .find(|&g| g >= hi)
-            .unwrap_or(grid[grid.len() - 1]);
         while added < opts.points {
             let mut best: Option<(f64, f64, f64)> = None; // (width, distance, candidate)
             for w in grid.windows(2) {
+                // The part of the gap inside the interval.
                 let (x, y) = (w[0], w[1]);
-                if x < a || y > b {
+                let (x2, y2) = (x.max(lo), y.min(hi));
+                if y2 <= x2 {
                     continue;
                 }
-                let Some(c) = inside(x, y, opts.min_spacing) else {
+                let Some(c) = inside(x, y, x2, y2, opts.min_spacing) else {
                     continue;
                 };
-                let width = y - x;
-                let dist = (0.5 * (x + y) - centre).abs();
+                let width = y2 - x2;
+                let dist = (0.5 * (x2 + y2) - centre).abs();
                 let better = match best {
                     None => true,
                     Some((bw, bd, _)) => {
@@ -250,17 +257,18 @@ pub fn finest_spacing(v: &[f64]) -> Option<f64> {
         .min_by(f64::total_cmp)
 }
 
-/// A short decimal near the middle of the gap (x, y) at least `min_spacing` from both
-/// ends, or `None` if the gap is too narrow.
-fn inside(x: f64, y: f64, min_spacing: f64) -> Option<f64> {
+/// A short decimal near the middle of the part (x2, y2) of the gap (x, y), inside that
+/// part and at least `min_spacing` from both ends of the gap, or `None` if there is
+/// none.
+fn inside(x: f64, y: f64, x2: f64, y2: f64, min_spacing: f64) -> Option<f64> {
     if y - x < 2.0 * min_spacing {
         return None;
     }
-    let mid = 0.5 * (x + y);
-    let mut step = nice_step((y - x) / 10.0);
+    let mid = 0.5 * (x2 + y2);
+    let mut step = nice_step((y2 - x2) / 10.0);
     while step >= 1e-3 {
         let c = round_to(mid, step);
-        if c - x >= min_spacing && y - c >= min_spacing {
+        if c - x >= min_spacing && y - c >= min_spacing && c >= x2 && c <= y2 {
             return Some(c);
         }
         step /= 10.0;
@@ -400,10 +408,28 @@ mod tests {
             ..opts(3)
         };
         assert!(matches!(need(&state, &tight, 1.0), Need::Refine { .. }));
-        // On a v_n axis the interval is scaled.
+        // The bracket (300-500) and, on the sweep's own grid, the bracket's width
+        // (in ln v0) centred on the estimate; on a v_n axis the interval is scaled.
+        let v0_c = state.estimate.as_ref().unwrap().v0_c;
+        let half = (500.0f64 / 300.0).ln() * 0.5;
         let Need::Refine { lo: a, hi: b, .. } = need(&state, &tight, 0.5) else {
             panic!()
         };
-        assert_eq!((a, b), (150.0, 250.0));
+        assert_eq!(a, 150.0);
+        assert!((b - 0.5 * v0_c * half.exp()).abs() < 1e-9, "{b} {v0_c}");
+        assert!(b > 250.0);
+    }
+
+    /// The interval is the part of a gap that lies inside it: a window ending between
+    /// grid points takes the middle of its part of the gap.
+    #[test]
+    fn an_interval_inside_a_gap_takes_its_part() {
+        let m = CriticalMethod::SecondLargestPeak;
+        let got = propose(
+            &[400.0, 500.0, 700.0],
+            &[(m, 450.0, 640.0, 560.0)],
+            &opts(2),
+        );
+        assert_eq!(got, [(570.0, m), (535.0, m)], "{got:?}");
     }
 }

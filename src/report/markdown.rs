@@ -254,9 +254,10 @@ fn critical_points(w: &mut String, p: &ReportParts) {
          interval it lies in is wider than four errors, so that the grid is too coarse \
          around it (`outside_bracket` and `coarse_grid` in `fits.json`); `bracket_lo` and \
          `bracket_hi` are that bracket in v0, `rounds` the rounds of `shatter refine` whose velocities the (R, θ) \
-         has (0: the spec's grid only; on a refined grid each fit spans the window of 3 of \
-         the spec's grid points, or for the inflection a cubic over 3 of its segments, and \
-         takes in every point inside). The fits below use \
+         has (0: the spec's grid only; on a refined grid each criterion is located on the \
+         mean curve smoothed by a local quadratic with a tricube kernel, as wide either \
+         side as the bracket on the spec's grid: the peak of the smoothed curve, or the \
+         steepest point of its slope). The fits below use \
          the first criterion that could be located (in this order):\n"
     );
     for g in &p.fits.groups {
