@@ -166,3 +166,57 @@ fn refine_names_what_is_wrong_in_one_line() {
     );
     assert!(e.contains("no campaign named `other` (it has: it)"), "{e}");
 }
+
+/// The acceptance test of issue 17. A small disc (R = 6 cm, about 110 polygons, 4
+/// seeds) on a coarse grid of 5 velocities with a gap from 450 to 750 cm/s around the
+/// peaks, as the demo has from 500 to 700: on it, the inflection's error is above
+/// 25 cm/s and the three criteria lie 170 cm/s apart. Two rounds of `refine` locate
+/// every criterion with a bootstrap error below 25 cm/s and bring them closer
+/// together; they stay about 100 cm/s apart (the m_max inflection comes before the
+/// peaks on this disc, whatever the grid).
+#[test]
+fn two_rounds_bring_every_error_below_the_target_and_the_criteria_closer() {
+    const ACCEPT: &str = "name = \"acc\"\n[model]\npolygon_size = 1.0\n[sweep]\nradius = [6.0]\nv0 = [300.0, 400.0, 450.0, 750.0, 1000.0]\ntheta = [90.0]\nseeds = 4\n[output]\nseries_every = 200\n";
+    const TARGET: f64 = 25.0;
+    let d = Dir::new();
+    d.write("acc.toml", ACCEPT);
+    d.ok(&["run", "acc.toml", "--db", "a.sqlite", "--jobs", "2"]);
+    d.ok(&["report", "acc", "--db", "a.sqlite", "--out", "coarse"]);
+    let located = |c: &[(String, Option<f64>, Option<f64>, i64)]| -> Vec<(f64, f64)> {
+        c.iter()
+            .map(|(m, v, e, _)| match (v, e) {
+                (Some(v), Some(e)) if e.is_finite() => (*v, *e),
+                _ => panic!("{m} not located: {c:?}"),
+            })
+            .collect()
+    };
+    let spread = |p: &[(f64, f64)]| {
+        let v = p.iter().map(|p| p.0);
+        v.clone().fold(f64::NEG_INFINITY, f64::max) - v.fold(f64::INFINITY, f64::min)
+    };
+    let coarse = critical(&d, "coarse");
+    let before = located(&coarse);
+    assert_eq!(before.len(), 3, "{coarse:?}");
+    assert!(
+        before.iter().any(|p| p.1 >= TARGET),
+        "the coarse grid already meets the target: {coarse:?}"
+    );
+
+    let out = d.ok(&[
+        "refine", "acc", "--db", "a.sqlite", "--rounds", "2", "--jobs", "2",
+    ]);
+    assert!(out.contains("round 2 of `acc`"), "{out}");
+    d.ok(&["report", "acc", "--db", "a.sqlite", "--out", "refined"]);
+    let refined = critical(&d, "refined");
+    assert!(refined.iter().all(|c| c.3 == 2), "{refined:?}");
+    let after = located(&refined);
+    for ((m, ..), (v, e)) in refined.iter().zip(&after) {
+        assert!(*e < TARGET, "{m}: {v} +- {e} cm/s after two rounds\n{out}");
+    }
+    assert!(
+        spread(&after) < spread(&before),
+        "the criteria are {} cm/s apart after two rounds, {} before: {coarse:?} -> {refined:?}\n{out}",
+        spread(&after),
+        spread(&before)
+    );
+}
