@@ -3,11 +3,12 @@
 //! plan is deterministic and writes nothing; two rounds add velocities that become
 //! jobs of the campaign (status, report, a resume of the spec, plan, export and merge
 //! keep them), never closer than the minimum spacing; the peaks, not bracketed on the
-//! coarse grid, are located after.
+//! coarse grid, are located after. The specs pin the parameters of model 3 (the
+//! figures below were measured with them), not the defaults of the day.
 
 use crate::util::{db, digest, error_line, int, Dir};
 
-const SPEC: &str = "name = \"it\"\n[model]\npolygon_size = 1.0\n[sweep]\nradius = [5.0]\nv0 = [150.0, 300.0, 450.0, 600.0, 900.0]\ntheta = [90.0]\nseeds = 4\n[output]\nseries_every = 200\n";
+const SPEC: &str = "name = \"it\"\n[model]\npolygon_size = 1.0\nyoung_modulus = 1e10\nfriction = 0.3\ndisorder = 0.8\neps_th = 0.022\ntheta_th = 0.55\nweibull_k = 0.0\ninternal_damping = 0.0\n[sweep]\nradius = [5.0]\nv0 = [150.0, 300.0, 450.0, 600.0, 900.0]\ntheta = [90.0]\nseeds = 4\n[output]\nseries_every = 200\n";
 
 /// The critical points of `fits.json` in `dir`: (method, v0_c, v0_c_err, rounds).
 fn critical(d: &Dir, dir: &str) -> Vec<(String, Option<f64>, Option<f64>, i64)> {
@@ -176,7 +177,7 @@ fn refine_names_what_is_wrong_in_one_line() {
 /// peaks on this disc, whatever the grid).
 #[test]
 fn two_rounds_bring_every_error_below_the_target_and_the_criteria_closer() {
-    const ACCEPT: &str = "name = \"acc\"\n[model]\npolygon_size = 1.0\n[sweep]\nradius = [6.0]\nv0 = [300.0, 400.0, 450.0, 750.0, 1000.0]\ntheta = [90.0]\nseeds = 4\n[output]\nseries_every = 200\n";
+    const ACCEPT: &str = "name = \"acc\"\n[model]\npolygon_size = 1.0\nyoung_modulus = 1e10\nfriction = 0.3\ndisorder = 0.8\neps_th = 0.022\ntheta_th = 0.55\nweibull_k = 0.0\ninternal_damping = 0.0\n[sweep]\nradius = [6.0]\nv0 = [300.0, 400.0, 450.0, 750.0, 1000.0]\ntheta = [90.0]\nseeds = 4\n[output]\nseries_every = 200\n";
     const TARGET: f64 = 25.0;
     let d = Dir::new();
     d.write("acc.toml", ACCEPT);
