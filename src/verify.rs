@@ -129,7 +129,8 @@ fn as_stored(v: &mut Value) {
 /// recomputed one bit for bit, as the store holds an `f64` (timings aside; SQLite
 /// keeps every `f64` but the sign of a zero). Checked in this order: the model
 /// version, the key (the stored parameters must hash to it), the `runs` columns, the
-/// fragments, the breaks, the series.
+/// fragments, the breaks, the series. Of a run that a lean export wrote without its
+/// breaks and series (`stored.lean`), the series summary it kept is compared instead.
 pub fn first_difference(
     job: &StoredJob,
     stored: &StoredRun,
@@ -164,9 +165,63 @@ pub fn first_difference(
             return Some(d);
         }
     }
-    rows("fragments", &stored.fragments, fresh.get("fragments"))
-        .or_else(|| rows("breaks", &stored.breaks, fresh.get("breaks")))
-        .or_else(|| rows("series", &stored.series, fresh.get("series")))
+    let fragments = rows("fragments", &stored.fragments, fresh.get("fragments"));
+    match &stored.lean {
+        // A lean export left out the breaks (their count is `runs.n_broken`, compared
+        // above) and the series, but kept the series' summary.
+        Some(summary) => fragments.or_else(|| lean_summary(summary, fresh.get("series"))),
+        None => fragments
+            .or_else(|| rows("breaks", &stored.breaks, fresh.get("breaks")))
+            .or_else(|| rows("series", &stored.series, fresh.get("series"))),
+    }
+}
+
+/// Compares the series summary that a lean export stored (a `lean_runs` row) with the
+/// same summary of the recomputed series: the sample count, the first and last time,
+/// the smallest kinetic energy and the earliest time of it, the first and last time
+/// of a positive plate force (absent: null).
+fn lean_summary(stored: &Map<String, Value>, fresh: Option<&Value>) -> Option<Difference> {
+    let empty = Vec::new();
+    let samples = fresh.and_then(Value::as_array).unwrap_or(&empty);
+    let col = |k: &str| -> Vec<f64> {
+        samples
+            .iter()
+            .map(|x| x.get(k).and_then(Value::as_f64).unwrap_or(f64::NAN))
+            .collect()
+    };
+    let (t, force, ek) = (col("t"), col("plate_force"), col("e_kinetic"));
+    let real = |x: Option<f64>| x.map_or(Value::Null, Value::from);
+    let min = |v: &[f64]| v.iter().copied().reduce(f64::min);
+    let max = |v: &[f64]| v.iter().copied().reduce(f64::max);
+    let ek_min = min(&ek);
+    let at_min: Vec<f64> = t
+        .iter()
+        .zip(&ek)
+        .filter(|(_, e)| Some(**e) == ek_min)
+        .map(|(t, _)| *t)
+        .collect();
+    let contact: Vec<f64> = t
+        .iter()
+        .zip(&force)
+        .filter(|(_, f)| **f > 0.0)
+        .map(|(t, _)| *t)
+        .collect();
+    let recomputed = [
+        ("series_samples", Value::from(samples.len() as i64)),
+        ("t_first", real(min(&t))),
+        ("t_last", real(max(&t))),
+        ("e_kinetic_min", real(ek_min)),
+        ("t_e_kinetic_min", real(min(&at_min))),
+        ("t_contact_first", real(min(&contact))),
+        ("t_contact_last", real(max(&contact))),
+    ];
+    recomputed.iter().find_map(|(k, v)| {
+        differ(
+            format!("lean_runs.{k}"),
+            stored.get(*k).or(Some(&Value::Null)),
+            Some(v),
+        )
+    })
 }
 
 /// The outcome of one verified job.
@@ -347,6 +402,7 @@ mod tests {
             fragments: rows("fragments"),
             series: rows("series"),
             breaks: rows("breaks"),
+            lean: None,
         };
         (job, stored)
     }
@@ -395,6 +451,56 @@ mod tests {
             first_difference(&job, &t, &r).unwrap().field,
             "series[2].n_broken"
         );
+        // A lean run: no breaks nor series stored, their summary compared.
+        let f = |i: usize, k: &str| {
+            let x = &r.series[i];
+            match k {
+                "t" => x.t,
+                "plate_force" => x.plate_force,
+                _ => x.e_kinetic,
+            }
+        };
+        let n = r.series.len();
+        let ek_min = (0..n)
+            .map(|i| f(i, "e_kinetic"))
+            .fold(f64::INFINITY, f64::min);
+        let at_min = (0..n).find(|&i| f(i, "e_kinetic") == ek_min).unwrap();
+        let touching: Vec<usize> = (0..n).filter(|&i| f(i, "plate_force") > 0.0).collect();
+        assert!(!touching.is_empty());
+        let mut lean = Map::new();
+        for (k, v) in [
+            ("series_samples", Value::from(n as i64)),
+            ("t_first", Value::from(f(0, "t"))),
+            ("t_last", Value::from(f(n - 1, "t"))),
+            ("e_kinetic_min", Value::from(ek_min)),
+            ("t_e_kinetic_min", Value::from(f(at_min, "t"))),
+            ("t_contact_first", Value::from(f(touching[0], "t"))),
+            (
+                "t_contact_last",
+                Value::from(f(*touching.last().unwrap(), "t")),
+            ),
+        ] {
+            lean.insert(k.into(), v);
+        }
+        let t = StoredRun {
+            series: Vec::new(),
+            breaks: Vec::new(),
+            lean: Some(lean.clone()),
+            ..stored.clone()
+        };
+        assert_eq!(first_difference(&job, &t, &r), None);
+        for (k, v) in [
+            ("series_samples", Value::from(n as i64 - 1)),
+            ("t_e_kinetic_min", Value::from(f(at_min, "t") * 2.0 + 1.0)),
+            ("t_contact_last", Value::Null),
+        ] {
+            let mut t = t.clone();
+            t.lean.as_mut().unwrap().insert(k.into(), v);
+            assert_eq!(
+                first_difference(&job, &t, &r).unwrap().field,
+                format!("lean_runs.{k}")
+            );
+        }
         let mut t = stored.clone();
         t.run.insert("stop_reason".into(), Value::from("max_time"));
         assert_eq!(

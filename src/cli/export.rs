@@ -1,8 +1,13 @@
-//! `shatter export CAMPAIGN --out FILE [--db DB]`: one campaign's jobs and results
-//! into a new compact database (one file, VACUUMed), to keep in a repository and to
-//! `shatter merge` into a working database. Never overwrites a file.
+//! `shatter export CAMPAIGN --out FILE [--db DB] [--lean]`: one campaign's jobs and
+//! results into a new compact database (one file, VACUUMed), to keep in a repository
+//! and to `shatter merge` into a working database. Never overwrites a file. `--lean`
+//! keeps the break and series rows of only the runs that the report pictures (the
+//! lowest seed of each grid point) and a series summary of the others, so that the
+//! campaign's report regenerates the same from the smaller file.
 
 use std::path::PathBuf;
+
+use shatter::store::export::Detail;
 
 /// Arguments of `shatter export`.
 #[derive(Debug, clap::Args)]
@@ -15,12 +20,24 @@ pub struct Args {
     /// The database to read.
     #[arg(long, default_value = "shatter.sqlite")]
     pub db: PathBuf,
+    /// Keep the broken beams and time series of only the lowest seed of each grid
+    /// point (the runs `shatter report` pictures); of the other runs keep the
+    /// observables, the fragments and a summary of the series (table `lean_runs`).
+    /// The campaign's report is the same; `verify` and `simulate --key` recompute
+    /// what was left out.
+    #[arg(long)]
+    pub lean: bool,
 }
 
 /// Runs `shatter export`.
 pub fn run(args: Args) -> anyhow::Result<()> {
     let store = super::open_read_only(&args.db)?;
-    let e = store.export_campaign(&args.campaign, &args.out)?;
+    let detail = if args.lean {
+        Detail::Lean
+    } else {
+        Detail::Full
+    };
+    let e = store.export_campaign(&args.campaign, &args.out, detail)?;
     println!(
         "wrote {}: campaign {}, {} job(s), {} with results, {} bytes ({} bytes per run)",
         args.out.display(),
@@ -30,5 +47,11 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         e.bytes,
         e.bytes.checked_div(e.runs as u64).unwrap_or(0)
     );
+    if e.lean_runs > 0 {
+        println!(
+            "lean: {} of the {} runs without their break and series rows (kept for the lowest seed of each grid point)",
+            e.lean_runs, e.runs
+        );
+    }
     Ok(())
 }

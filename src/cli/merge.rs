@@ -56,6 +56,12 @@ fn describe(m: &ShardMerge) -> String {
     if m.registered > 0 {
         s.push_str(&format!(", {} of them registered as new", m.registered));
     }
+    if m.lean_added > 0 {
+        s.push_str(&format!(
+            "; {} of the added runs from a lean export (break and series rows left out on purpose)",
+            m.lean_added
+        ));
+    }
     if m.campaigns_added > 0 {
         s.push_str(&format!("; {} campaign(s) added", m.campaigns_added));
     }

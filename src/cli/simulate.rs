@@ -98,6 +98,11 @@ fn replay_params(prefix: &str, db: &std::path::Path) -> anyhow::Result<Params> {
             job_key(&job.params)
         );
     }
+    if store.is_lean(&key)? {
+        eprintln!(
+            "note: job {key} is stored without its broken beams and time series (a lean export left them out); this replay recomputes them"
+        );
+    }
     job.params
         .validate()
         .with_context(|| format!("{}: job {key}", db.display()))?;

@@ -132,6 +132,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
                 x.field, x.stored, x.recomputed
             ),
             (_, Some(e)) => println!("{point}: rerun failed: {e}"),
+            _ if st.lean.is_some() => println!(
+                "{point}: same (a lean export left out its breaks and series: their count and summary compared)"
+            ),
             _ => println!("{point}: same"),
         }
         checks.push(JobCheck {

@@ -87,11 +87,19 @@ fn picture(job: &StoredJob, run: &StoredRun) -> Result<String, String> {
             job.key, job.status
         ));
     };
+    if run.lean.is_some() {
+        return Err(format!(
+            "a lean export left out the broken beams of job {} (`shatter simulate --key {} --picture crack.svg` recomputes them)",
+            job.key,
+            &job.key[..12.min(job.key.len())]
+        ));
+    }
     crack_picture(&job.params, n, &breaks(run))
 }
 
 /// Everything stored of one job, JSON: parameters, status, provenance, observables,
-/// fragments, time series (as columns) and the number of broken beams.
+/// fragments, time series (as columns), the number of broken beams stored, and for a
+/// run that a lean export wrote without its breaks and series, its `lean_runs` summary.
 pub fn json(sources: &Sources, prefix: &str) -> Result<Reply, Failure> {
     let (store, job, run) = load(sources, prefix, true)?;
     let prov = store.job_provenance(&job.key)?.unwrap_or_default();
@@ -121,6 +129,8 @@ pub fn json(sources: &Sources, prefix: &str) -> Result<Reply, Failure> {
         "fragments": run.fragments,
         "series": series,
         "broken_beams": run.breaks.len(),
+        // A run that a lean export wrote without its breaks and series: the summary.
+        "lean": run.lean,
     })))
 }
 

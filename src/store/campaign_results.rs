@@ -369,7 +369,8 @@ fn load_fragments(
 
 /// One grouped query over the campaign's series: per run the sample count and time
 /// span, the smallest kinetic energy and the earliest time it is reached, and the first
-/// and last time with a positive plate force.
+/// and last time with a positive plate force; for a run whose series a lean export
+/// left out, the same summary as stored in `lean_runs`.
 fn load_series_summaries(
     conn: &Connection,
     name: &str,
@@ -395,7 +396,14 @@ fn load_series_summaries(
          SELECT a.key AS key, a.n AS n, a.t0 AS t0, a.t1 AS t1, a.ek AS ek, MIN(s.t) AS t_ek,
                 a.c0 AS c0, a.c1 AS c1
          FROM a JOIN s ON s.key = a.key AND s.e_kinetic = a.ek
-         GROUP BY a.key",
+         GROUP BY a.key
+         UNION ALL
+         SELECT r.key, l.series_samples, l.t_first, l.t_last, l.e_kinetic_min,
+                l.t_e_kinetic_min, l.t_contact_first, l.t_contact_last
+         FROM campaign_jobs cj JOIN runs r ON r.key = cj.key
+         JOIN lean_runs l ON l.run_id = r.run_id
+         WHERE cj.campaign = ?1 AND l.series_samples > 0
+           AND (?2 IS NULL OR cj.key IN (SELECT value FROM json_each(?2)))",
     )?;
     let mut rows = stmt.query(params![name, scope])?;
     while let Some(r) = rows.next()? {

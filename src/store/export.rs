@@ -3,10 +3,31 @@
 //! their rows follow them), then `journal_mode=DELETE` and `VACUUM`, so that the
 //! result is one file of minimal size, ready to commit and to `shatter merge` into a
 //! working database. An existing file is never overwritten.
+//!
+//! A lean export ([`Detail::Lean`], `shatter export --lean`) keeps every job, run and
+//! fragment, but the break and series rows of only the runs that a report can
+//! picture: per grid point (a job's parameters but its seed, and its model
+//! version), the done run of the lowest seed, which is the run that every crack
+//! picture and time-series figure of `shatter report` takes at a velocity. Each other
+//! run gets a `lean_runs` row with the summary of its series that the report reads in
+//! their stead (the aggregates of [`SERIES_SUMMARY`]), so that the report of a lean
+//! database is the report of the full one. A run that the source holds lean stays
+//! lean, in either kind of export.
 
 use std::path::Path;
 
 use super::db::{file_uri, Store, StoreError};
+
+/// How much of each run an export keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Detail {
+    /// Every row of every run (but those a lean source already left out).
+    #[default]
+    Full,
+    /// The break and series rows of the lowest seed of each grid point only; a
+    /// series summary (`lean_runs`) for the other runs.
+    Lean,
+}
 
 /// What an export wrote.
 #[derive(Debug, Clone, Default, PartialEq, Eq)]
@@ -15,22 +36,55 @@ pub struct Exported {
     pub jobs: usize,
     /// Of them, done jobs with their results.
     pub runs: usize,
+    /// Of the runs, those written without their break and series rows (`lean_runs`).
+    pub lean_runs: usize,
     /// Size of the file written, in bytes.
     pub bytes: u64,
 }
 
-/// The tables of a run's rows and their columns after `run_id`.
-const ROWS: [(&str, &str); 3] = [
-    ("fragment_rows", "idx, mass, n_polygons, x, y, vx, vy"),
-    ("series_rows", "idx, t, plate_force, e_kinetic, n_broken"),
-    ("break_rows", "idx, beam, i, j, t, step"),
+/// The tables of a run's rows, their columns after `run_id`, and whether a lean run
+/// keeps them.
+const ROWS: [(&str, &str, bool); 3] = [
+    ("fragment_rows", "idx, mass, n_polygons, x, y, vx, vy", true),
+    (
+        "series_rows",
+        "idx, t, plate_force, e_kinetic, n_broken",
+        false,
+    ),
+    ("break_rows", "idx, beam, i, j, t, step", false),
 ];
 
+/// The columns of `lean_runs` after `run_id`.
+const LEAN_COLUMNS: &str =
+    "series_samples, t_first, t_last, e_kinetic_min, t_e_kinetic_min, t_contact_first, t_contact_last";
+
+/// The series summary of the runs of `s`, a set of `(run, t, plate_force, e_kinetic)`
+/// rows that the caller defines as a CTE before it: per run the sample count, the
+/// first and last time, the smallest kinetic energy and the earliest time it is
+/// reached, the first and last time of a positive plate force, in the columns of
+/// [`LEAN_COLUMNS`] after `run`. `shatter report` reads the same aggregates of
+/// stored series (`campaign_results`), so a stored summary stands in for the rows.
+pub(crate) const SERIES_SUMMARY: &str = "
+    a AS (SELECT run, COUNT(*) AS n, MIN(t) AS t0, MAX(t) AS t1, MIN(e_kinetic) AS ek,
+                 MIN(CASE WHEN plate_force > 0 THEN t END) AS c0,
+                 MAX(CASE WHEN plate_force > 0 THEN t END) AS c1
+          FROM s GROUP BY run)
+    SELECT a.run AS run, a.n AS series_samples, a.t0 AS t_first, a.t1 AS t_last,
+           a.ek AS e_kinetic_min, MIN(s.t) AS t_e_kinetic_min, a.c0 AS t_contact_first,
+           a.c1 AS t_contact_last
+    FROM a JOIN s ON s.run = a.run AND s.e_kinetic = a.ek
+    GROUP BY a.run";
+
 impl Store {
-    /// Writes campaign `name` of this store into the new database `out` (see the
-    /// module docs). Refuses an existing `out` and an unknown campaign; a failed
-    /// export removes the file it began.
-    pub fn export_campaign(&self, name: &str, out: &Path) -> Result<Exported, StoreError> {
+    /// Writes campaign `name` of this store into the new database `out` with the rows
+    /// `detail` says (see the module docs). Refuses an existing `out` and an unknown
+    /// campaign; a failed export removes the file it began.
+    pub fn export_campaign(
+        &self,
+        name: &str,
+        out: &Path,
+        detail: Detail,
+    ) -> Result<Exported, StoreError> {
         let out_name = out.display().to_string();
         if out.exists() {
             return Err(StoreError::Exists(out_name));
@@ -46,7 +100,7 @@ impl Store {
                 path: self.path_str(),
             });
         }
-        let result = export_into(self.read_path(), name, out);
+        let result = export_into(self.read_path(), name, out, detail);
         if result.is_err() {
             for suffix in ["", "-wal", "-shm"] {
                 let mut p = out.as_os_str().to_owned();
@@ -58,7 +112,12 @@ impl Store {
     }
 }
 
-fn export_into(source: &Path, name: &str, out: &Path) -> Result<Exported, StoreError> {
+fn export_into(
+    source: &Path,
+    name: &str,
+    out: &Path,
+    detail: Detail,
+) -> Result<Exported, StoreError> {
     let mut target = Store::open(out)?;
     let wrap = |source| StoreError::Open {
         path: out.display().to_string(),
@@ -71,7 +130,7 @@ fn export_into(source: &Path, name: &str, out: &Path) -> Result<Exported, StoreE
             [format!("{}?mode=ro", file_uri(source))],
         )
         .map_err(wrap)?;
-    let (jobs, runs) = {
+    let (jobs, runs, lean_runs) = {
         let tx = target.conn.transaction().map_err(wrap)?;
         tx.execute(
             "INSERT INTO campaigns SELECT * FROM src.campaigns WHERE name = ?1",
@@ -118,14 +177,73 @@ fn export_into(source: &Path, name: &str, out: &Path) -> Result<Exported, StoreE
                 [],
             )
             .map_err(wrap)?;
-        for (table, cols) in ROWS {
+        // Runs the source holds lean stay lean.
+        tx.execute(
+            &format!(
+                "INSERT INTO main.lean_runs (run_id, {LEAN_COLUMNS})
+                 SELECT m.run_id, {} FROM src.lean_runs l
+                 JOIN src.runs sr ON sr.run_id = l.run_id
+                 JOIN main.runs m ON m.key = sr.key
+                 ORDER BY m.run_id",
+                LEAN_COLUMNS
+                    .split(", ")
+                    .map(|c| format!("l.{c}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ),
+            [],
+        )
+        .map_err(wrap)?;
+        if detail == Detail::Lean {
+            // Per grid point (parameters but the seed, model version) the done run
+            // of the lowest seed keeps its rows; every other run gets its summary.
+            tx.execute(
+                &format!(
+                    "INSERT INTO main.lean_runs (run_id, {LEAN_COLUMNS})
+                     WITH lean AS (
+                         SELECT run_id FROM (
+                             SELECT m.run_id, row_number() OVER (
+                                 PARTITION BY j.model_version, json_remove(j.params_json, '$.seed')
+                                 ORDER BY j.seed, j.key) AS rank
+                             FROM main.runs m JOIN main.jobs j ON j.key = m.key)
+                         WHERE rank > 1
+                           AND run_id NOT IN (SELECT run_id FROM main.lean_runs)),
+                     s AS (SELECT m.run_id AS run, x.t, x.plate_force, x.e_kinetic
+                           FROM lean JOIN main.runs m ON m.run_id = lean.run_id
+                           JOIN src.runs sr ON sr.key = m.key
+                           JOIN src.series_rows x ON x.run_id = sr.run_id),
+                     {SERIES_SUMMARY}"
+                ),
+                [],
+            )
+            .map_err(wrap)?;
+            // Runs without a series sample: a summary of none.
+            tx.execute(
+                "INSERT INTO main.lean_runs (run_id, series_samples)
+                 SELECT run_id, 0 FROM (
+                     SELECT m.run_id, row_number() OVER (
+                         PARTITION BY j.model_version, json_remove(j.params_json, '$.seed')
+                         ORDER BY j.seed, j.key) AS rank
+                     FROM main.runs m JOIN main.jobs j ON j.key = m.key)
+                 WHERE rank > 1 AND run_id NOT IN (SELECT run_id FROM main.lean_runs)",
+                [],
+            )
+            .map_err(wrap)?;
+        }
+        for (table, cols, lean_keeps) in ROWS {
             let from: Vec<String> = cols.split(", ").map(|c| format!("s.{c}")).collect();
+            let kept = if lean_keeps {
+                ""
+            } else {
+                "WHERE m.run_id NOT IN (SELECT run_id FROM main.lean_runs)"
+            };
             tx.execute(
                 &format!(
                     "INSERT INTO main.{table} (run_id, {cols})
                      SELECT m.run_id, {} FROM src.{table} s
                      JOIN src.runs sr ON sr.run_id = s.run_id
                      JOIN main.runs m ON m.key = sr.key
+                     {kept}
                      ORDER BY m.run_id, s.idx",
                     from.join(", ")
                 ),
@@ -133,8 +251,11 @@ fn export_into(source: &Path, name: &str, out: &Path) -> Result<Exported, StoreE
             )
             .map_err(wrap)?;
         }
+        let lean_runs: i64 = tx
+            .query_row("SELECT count(*) FROM main.lean_runs", [], |r| r.get(0))
+            .map_err(wrap)?;
         tx.commit().map_err(wrap)?;
-        (jobs, runs)
+        (jobs, runs, lean_runs as usize)
     };
     target
         .conn
@@ -148,5 +269,10 @@ fn export_into(source: &Path, name: &str, out: &Path) -> Result<Exported, StoreE
     target.conn.execute_batch("VACUUM").map_err(wrap)?;
     drop(target);
     let bytes = std::fs::metadata(out).map_or(0, |m| m.len());
-    Ok(Exported { jobs, runs, bytes })
+    Ok(Exported {
+        jobs,
+        runs,
+        lean_runs,
+        bytes,
+    })
 }

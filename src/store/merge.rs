@@ -33,7 +33,14 @@
 //! `fragments`, `breaks` or `series` rows are not as many as the run itself says); or
 //! when a job done on both sides has different results (observables, fragments,
 //! series or breaks; the timings `wall_seconds` and `polygon_steps_per_second` and the
-//! provenance may differ). [`Store::check_shard`] makes the checks that need no
+//! provenance may differ).
+//!
+//! A run that a lean export wrote without its break and series rows (it has a
+//! `lean_runs` row, see `store::export`) is not damaged: it must have no such rows, and
+//! its series summary must count the samples its run says. Its `lean_runs` row is
+//! copied with it, so the target knows, too, that the rows were left out on purpose;
+//! for a job done on both sides of which either is lean, the break and series rows
+//! are not compared (the observables and fragments are). [`Store::check_shard`] makes the checks that need no
 //! target, read-only, so that a caller can check every shard before creating one.
 
 use std::path::{Path, PathBuf};
@@ -52,8 +59,9 @@ const SHARD: &str = "shard";
 /// Tables copied for each newly merged done job, parents first.
 const RESULT_TABLES: [&str; 4] = ["runs", "fragments", "series", "breaks"];
 
-/// The tables of a run's rows, which refer to it by `run_id`.
-const CHILD_TABLES: [&str; 3] = ["fragment_rows", "series_rows", "break_rows"];
+/// The tables of a run's rows, which refer to it by `run_id` (`lean_runs`: the
+/// summary of the rows a lean export left out).
+const CHILD_TABLES: [&str; 4] = ["fragment_rows", "series_rows", "break_rows", "lean_runs"];
 
 /// Columns of `runs` that two runs of the same job may differ in (timings).
 const RUN_TIMINGS: [&str; 2] = ["wall_seconds", "polygon_steps_per_second"];
@@ -166,6 +174,9 @@ pub struct ShardMerge {
     pub skipped: usize,
     /// Of the skipped, those the target lacked and that were registered there.
     pub registered: usize,
+    /// Of the done jobs added, those a lean export wrote without their break and
+    /// series rows.
+    pub lean_added: usize,
 }
 
 impl ShardMerge {
@@ -176,6 +187,7 @@ impl ShardMerge {
         self.already_present += other.already_present;
         self.skipped += other.skipped;
         self.registered += other.registered;
+        self.lean_added += other.lean_added;
     }
 }
 
@@ -401,8 +413,10 @@ fn check_contents(conn: &Connection, s: &str, name: &str) -> Result<(), MergeErr
                  r.n_fragments, (SELECT count(*) FROM {s}.fragments f WHERE f.key = j.key),
                  r.n_broken, (SELECT count(*) FROM {s}.breaks b WHERE b.key = j.key),
                  r.steps, json_extract(j.params_json, '$.series_every'),
-                 (SELECT count(*) FROM {s}.series x WHERE x.key = j.key)
-             FROM {s}.jobs j LEFT JOIN {s}.runs r ON r.key = j.key ORDER BY j.key"
+                 (SELECT count(*) FROM {s}.series x WHERE x.key = j.key),
+                 l.series_samples
+             FROM {s}.jobs j LEFT JOIN {s}.runs r ON r.key = j.key
+             LEFT JOIN {s}.lean_runs l ON l.run_id = r.run_id ORDER BY j.key"
         ))
         .map_err(sql)?;
     let mut rows = stmt.query([]).map_err(sql)?;
@@ -426,11 +440,32 @@ fn check_contents(conn: &Connection, s: &str, name: &str) -> Result<(), MergeErr
             (Some(steps), Some(every)) => Some(1 + (steps + every - 1) / every),
             _ => None,
         };
+        let lean = n(10)?;
+        if let Some(samples) = lean {
+            // Rows left out by a lean export: none stored, as many summarised as the
+            // run took.
+            if breaks != Some(0) || series != Some(0) {
+                return Err(damaged(format!(
+                    "job {key}: a lean export left out its break and series rows, yet {} break and {} series rows are stored",
+                    breaks.unwrap_or(0),
+                    series.unwrap_or(0)
+                )));
+            }
+            if expected_series.is_some_and(|want| want != samples) {
+                return Err(damaged(format!(
+                    "job {key}: its lean summary counts {samples} series samples, its run says {}",
+                    expected_series.unwrap_or(0)
+                )));
+            }
+        }
         for (what, want, got) in [
             ("fragments", n(3)?, fragments),
             ("breaks", n(5)?, breaks),
             ("series", expected_series, series),
         ] {
+            if lean.is_some() && what != "fragments" {
+                continue;
+            }
             if want != got {
                 let show = |x: Option<i64>| x.map_or("?".to_string(), |x| x.to_string());
                 return Err(damaged(format!(
@@ -540,6 +575,11 @@ fn check_conflicts(tx: &Transaction, name: &str) -> Result<(), MergeError> {
             "m.key = s.key"
         };
         let idx = if keyed { "s.idx" } else { "NULL" };
+        // Break and series rows only where neither side is lean.
+        let common = match table {
+            "series" | "breaks" => "temp.merge_full",
+            _ => "temp.merge_common",
+        };
         // Rows of the shard that differ from, or are missing in, the target.
         let found: Option<(String, Option<i64>, String)> = tx
             .query_row(
@@ -548,7 +588,7 @@ fn check_conflicts(tx: &Transaction, name: &str) -> Result<(), MergeError> {
                          SELECT s.key AS key, {idx} AS idx,
                              CASE WHEN m.key IS NULL THEN '' ELSE {} END AS field
                          FROM {SHARD}.{table} s LEFT JOIN main.{table} m ON {on}
-                         WHERE s.key IN (SELECT key FROM temp.merge_common))
+                         WHERE s.key IN (SELECT key FROM {common}))
                      WHERE field IS NOT NULL ORDER BY key, idx LIMIT 1",
                     first_difference(&cols)
                 ),
@@ -577,7 +617,7 @@ fn check_conflicts(tx: &Transaction, name: &str) -> Result<(), MergeError> {
                 .query_row(
                     &format!(
                         "SELECT m.key, m.idx FROM main.{table} m
-                         WHERE m.key IN (SELECT key FROM temp.merge_common)
+                         WHERE m.key IN (SELECT key FROM {common})
                            AND NOT EXISTS (SELECT 1 FROM {SHARD}.{table} s
                                            WHERE s.key = m.key AND s.idx = m.idx)
                          ORDER BY m.key, m.idx LIMIT 1"
@@ -654,7 +694,15 @@ fn merge_in(tx: &Transaction, name: &str, target: &str) -> Result<ShardMerge, Me
          CREATE TEMP TABLE merge_common (key TEXT PRIMARY KEY) WITHOUT ROWID;
          INSERT INTO temp.merge_common (key)
              SELECT s.key FROM {SHARD}.jobs s JOIN main.jobs m ON m.key = s.key
-             WHERE s.status = 'done' AND m.status = 'done';"
+             WHERE s.status = 'done' AND m.status = 'done';
+         DROP TABLE IF EXISTS temp.merge_full;
+         CREATE TEMP TABLE merge_full (key TEXT PRIMARY KEY) WITHOUT ROWID;
+         INSERT INTO temp.merge_full (key)
+             SELECT key FROM temp.merge_common
+             WHERE key NOT IN (SELECT r.key FROM {SHARD}.runs r
+                               JOIN {SHARD}.lean_runs l ON l.run_id = r.run_id)
+               AND key NOT IN (SELECT r.key FROM main.runs r
+                               JOIN main.lean_runs l ON l.run_id = r.run_id);"
     ))
     .map_err(write)?;
     check_conflicts(tx, name)?;
@@ -671,6 +719,10 @@ fn merge_in(tx: &Transaction, name: &str, target: &str) -> Result<ShardMerge, Me
         "SELECT count(*) FROM {SHARD}.jobs WHERE status != 'done'"
     ))?;
     let done_added = count("SELECT count(*) FROM temp.merge_new")?;
+    let lean_added = count(&format!(
+        "SELECT count(*) FROM {SHARD}.lean_runs l JOIN {SHARD}.runs r ON r.run_id = l.run_id
+         WHERE r.key IN (SELECT key FROM temp.merge_new)"
+    ))?;
 
     // Campaigns: add the missing ones; take a newer spec (an extended sweep).
     let campaigns_added = tx
@@ -815,8 +867,10 @@ fn merge_in(tx: &Transaction, name: &str, target: &str) -> Result<ShardMerge, Me
         [],
     )
     .map_err(write)?;
-    tx.execute_batch("DROP TABLE temp.merge_new; DROP TABLE temp.merge_common;")
-        .map_err(write)?;
+    tx.execute_batch(
+        "DROP TABLE temp.merge_new; DROP TABLE temp.merge_common; DROP TABLE temp.merge_full;",
+    )
+    .map_err(write)?;
 
     Ok(ShardMerge {
         campaigns_added,
@@ -824,6 +878,7 @@ fn merge_in(tx: &Transaction, name: &str, target: &str) -> Result<ShardMerge, Me
         already_present: done_in_shard - done_added,
         skipped,
         registered,
+        lean_added,
     })
 }
 

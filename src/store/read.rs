@@ -106,6 +106,9 @@ pub struct StoredRun {
     pub series: Vec<Map<String, Value>>,
     /// The `breaks` rows, in the order the beams broke.
     pub breaks: Vec<Map<String, Value>>,
+    /// For a run that a lean export wrote without its break and series rows: its
+    /// `lean_runs` row (every column but `run_id`), the summary of the series.
+    pub lean: Option<Map<String, Value>>,
 }
 
 /// One SQL value as JSON: a real stays the same `f64` (a NaN, which SQLite cannot
@@ -257,7 +260,32 @@ impl Store {
                 dest.push(m);
             }
         }
+        let mut stmt = self.conn.prepare(
+            "SELECT l.* FROM lean_runs l JOIN runs r ON r.run_id = l.run_id WHERE r.key = ?1",
+        )?;
+        let names: Vec<String> = stmt.column_names().map(|s| s.to_string()).collect();
+        let mut rows = stmt.query([key])?;
+        if let Some(row) = rows.next()? {
+            let mut m = Map::new();
+            for (i, n) in names.iter().enumerate() {
+                if n != "run_id" {
+                    m.insert(n.clone(), json_of(row.get_ref(i)?));
+                }
+            }
+            out.lean = Some(m);
+        }
         Ok(out)
+    }
+
+    /// Whether a lean export wrote the finished job `key` without its break and series
+    /// rows (it has a `lean_runs` row).
+    pub fn is_lean(&self, key: &str) -> Result<bool, StoreError> {
+        let n: i64 = self.conn.query_row(
+            "SELECT count(*) FROM lean_runs l JOIN runs r ON r.run_id = l.run_id WHERE r.key = ?1",
+            [key],
+            |r| r.get(0),
+        )?;
+        Ok(n > 0)
     }
 
     /// The current UTC time from SQLite, `YYYY-MM-DDTHH:MM:SSZ` (works read-only).
