@@ -485,7 +485,7 @@ mod tests {
         let t = StoredRun {
             series: Vec::new(),
             breaks: Vec::new(),
-            lean: Some(lean.clone()),
+            lean: Some(lean),
             ..stored.clone()
         };
         assert_eq!(first_difference(&job, &t, &r), None);
