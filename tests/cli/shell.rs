@@ -1,4 +1,4 @@
-//! Must show 8: the database (schema 6) opens in the stock `sqlite3` shell, and every SQL example
+//! Must show 8: the database (schema 7) opens in the stock `sqlite3` shell, and every SQL example
 //! of README.md runs there.
 
 use std::path::PathBuf;
@@ -70,7 +70,7 @@ fn stock_sqlite3_shell_runs_the_readme_queries() {
         .current_dir(d.tmp.path())
         .output()
         .unwrap();
-    assert_eq!(String::from_utf8_lossy(&out.stdout), "6\n4\n");
+    assert_eq!(String::from_utf8_lossy(&out.stdout), "7\n4\n");
 }
 
 /// The README's demo command writes only files that git ignores, so a new user's
