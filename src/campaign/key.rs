@@ -220,15 +220,7 @@ mod tests {
     fn keys_of_known_parameter_sets_never_change() {
         // The defaults of model 3 (before the model-4 defaults of reports/PAPER.md).
         let mut default = Params::default();
-        for (k, v) in [
-            ("young_modulus", "1e10"),
-            ("friction", "0.3"),
-            ("disorder", "0.8"),
-            ("eps_th", "0.022"),
-            ("theta_th", "0.55"),
-            ("weibull_k", "0"),
-            ("internal_damping", "0"),
-        ] {
+        for (k, v) in crate::sim::MODEL_3 {
             default.set(k, v).unwrap();
         }
         assert_eq!(

@@ -3,7 +3,8 @@
 
 use super::{Beam, Fragment};
 
-fn find(parent: &mut [u32], mut x: u32) -> u32 {
+/// The root of `x` in the union-find forest `parent`, halving the path on the way.
+pub(super) fn find(parent: &mut [u32], mut x: u32) -> u32 {
     while parent[x as usize] != x {
         let p = parent[x as usize];
         parent[x as usize] = parent[p as usize];
@@ -12,23 +13,32 @@ fn find(parent: &mut [u32], mut x: u32) -> u32 {
     x
 }
 
+/// Resets the union-find forest `parent` (one entry per polygon) and joins the two
+/// polygons of every beam not `broken`; every root is the lowest index of its set, so
+/// the roots are deterministic.
+pub(super) fn join_intact(parent: &mut [u32], beams: &[Beam], broken: &[bool]) {
+    for (i, p) in parent.iter_mut().enumerate() {
+        *p = i as u32;
+    }
+    for (b, &gone) in beams.iter().zip(broken) {
+        if gone {
+            continue;
+        }
+        let (ri, rj) = (find(parent, b.i), find(parent, b.j));
+        if ri != rj {
+            let (lo, hi) = if ri < rj { (ri, rj) } else { (rj, ri) };
+            parent[hi as usize] = lo;
+        }
+    }
+}
+
 /// Labels every polygon with its fragment. Fragments are numbered by decreasing mass
 /// (ties: by their lowest polygon index), so label 0 is the largest. `masses` are the
 /// polygon masses, g; `broken[k]` tells whether beam k is broken.
 pub fn label_fragments(masses: &[f64], beams: &[Beam], broken: &[bool]) -> Vec<u32> {
     let n = masses.len();
-    let mut parent: Vec<u32> = (0..n as u32).collect();
-    for (b, &gone) in beams.iter().zip(broken) {
-        if gone {
-            continue;
-        }
-        let (ri, rj) = (find(&mut parent, b.i), find(&mut parent, b.j));
-        if ri != rj {
-            // Root at the lower index, so that roots are deterministic.
-            let (lo, hi) = if ri < rj { (ri, rj) } else { (rj, ri) };
-            parent[hi as usize] = lo;
-        }
-    }
+    let mut parent = vec![0; n];
+    join_intact(&mut parent, beams, broken);
     // Mass and lowest index of every root.
     let mut root_mass = vec![0.0; n];
     let mut roots = Vec::new();
@@ -92,22 +102,25 @@ pub fn fragment_table(
     f
 }
 
+/// A unit beam between polygons i and j (for tests of the fragment bookkeeping).
+#[cfg(test)]
+pub(super) fn test_beam(i: u32, j: u32) -> Beam {
+    use crate::sim::Vec2;
+    Beam {
+        i,
+        j,
+        l0: 1.0,
+        width: 1.0,
+        inertia: 1.0 / 12.0,
+        dir0: Vec2::new(1.0, 0.0),
+        edge: [Vec2::zeros(), Vec2::zeros()],
+    }
+}
+
 #[cfg(test)]
 mod tests {
+    use super::test_beam as beam;
     use super::*;
-    use crate::sim::Vec2;
-
-    fn beam(i: u32, j: u32) -> Beam {
-        Beam {
-            i,
-            j,
-            l0: 1.0,
-            width: 1.0,
-            inertia: 1.0 / 12.0,
-            dir0: Vec2::new(1.0, 0.0),
-            edge: [Vec2::zeros(), Vec2::zeros()],
-        }
-    }
 
     #[test]
     fn chain_cut_in_two() {

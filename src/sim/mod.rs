@@ -29,6 +29,8 @@ pub use error::SimError;
 pub use fragments::label_fragments;
 pub use observe::{Break, Fragment, RunOptions, RunResult, Sample, Snapshot, StopReason};
 pub use param_docs::{did_you_mean, param_doc, suggest_key, ParamDoc, PARAM_DOCS};
+#[cfg(test)]
+pub(crate) use params::MODEL_3;
 pub use params::{Integrator, Lattice, Params, Strength, IMPACT_KEYS, MODEL_VERSION, NEUTRAL_KEYS};
 pub use strength::{beam_thresholds, weibull_cdf, Threshold};
 pub use world::{simulate, simulate_frames, stable_dt, Energies, FrameHook, World};

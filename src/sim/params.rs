@@ -216,6 +216,19 @@ impl Default for Strength {
 /// job stored before the key existed keeps its key, and results do not change.
 pub const NEUTRAL_KEYS: [(&str, f64); 1] = [("internal_damping", 0.0)];
 
+/// The values of model 3 where the model-4 defaults differ (reports/PAPER.md), as
+/// `--set` pairs: for tests pinned to model-3 figures.
+#[cfg(test)]
+pub(crate) const MODEL_3: [(&str, &str); 7] = [
+    ("young_modulus", "1e10"),
+    ("friction", "0.3"),
+    ("disorder", "0.8"),
+    ("eps_th", "0.022"),
+    ("theta_th", "0.55"),
+    ("weibull_k", "0"),
+    ("internal_damping", "0"),
+];
+
 /// Keys that describe the impact (set by a campaign's `[sweep]`, not its `[model]`).
 pub const IMPACT_KEYS: [&str; 4] = ["radius", "v0", "theta", "seed"];
 

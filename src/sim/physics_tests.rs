@@ -105,16 +105,6 @@ fn free_flight_conserves_momenta() {
 /// motion is untouched.
 #[test]
 fn internal_damping_takes_the_vibration_and_keeps_the_momenta() {
-    let mut w = shaken(
-        5.0,
-        true,
-        50.0,
-        &[("young_modulus", "100"), ("internal_damping", "0")],
-    );
-    let undamped = {
-        let (_, e) = energy_drift(&mut w);
-        e.kinetic + e.beams
-    };
     let gamma = 1e-3 / shaken(5.0, true, 50.0, &[]).dt;
     let set = [
         ("young_modulus", "100"),
@@ -152,8 +142,8 @@ fn internal_damping_takes_the_vibration_and_keeps_the_momenta() {
     let scale = n as f64 * 50.0;
     let left = e.kinetic + e.beams - rigid;
     eprintln!(
-        "internal damping: e0 {e0:.4e}, rigid {rigid:.4e}, damped {:.4e}, vibration left {left:.3e} \
-         (undamped {undamped:.3e}); worst drift {worst:.2e}; p {p0:?} -> {p1:?}; L {l0:.6e} -> {l1:.6e}",
+        "internal damping: e0 {e0:.4e}, rigid {rigid:.4e}, damped {:.4e}, vibration left {left:.3e}; \
+         worst drift {worst:.2e}; p {p0:?} -> {p1:?}; L {l0:.6e} -> {l1:.6e}",
         e.damped
     );
     assert!(worst < 1e-3, "energy balance {worst}");
@@ -162,17 +152,6 @@ fn internal_damping_takes_the_vibration_and_keeps_the_momenta() {
     assert!((p1 - p0).norm() < 1e-9 * scale, "{p0:?} {p1:?}");
     assert!((l1 - l0).abs() < 1e-9 * l0.abs().max(scale), "{l0} {l1}");
 }
-
-/// The parameters of model 3 where the model-4 defaults differ (reports/PAPER.md).
-const MODEL_3: [(&str, &str); 7] = [
-    ("young_modulus", "1e10"),
-    ("friction", "0.3"),
-    ("disorder", "0.8"),
-    ("eps_th", "0.022"),
-    ("theta_th", "0.55"),
-    ("weibull_k", "0"),
-    ("internal_damping", "0"),
-];
 
 fn run(radius: f64, v0: f64, seed: u64, set: &[(&str, &str)]) -> RunResult {
     let mut p = Params {
@@ -336,7 +315,7 @@ fn without_disorder_the_reference_run_is_reproduced_to_the_bit() {
         MODEL_VERSION, 4,
         "new model version: update the reference figures"
     );
-    let r = run(8.0, 1500.0, 2, &MODEL_3);
+    let r = run(8.0, 1500.0, 2, &super::params::MODEL_3);
     assert_eq!((r.n_polygons, r.n_beams), (221, 606));
     assert_eq!((r.n_broken, r.n_fragments, r.steps), (425, 104, 15036));
     assert_eq!(r.m_max.to_bits(), 76.05739665569999f64.to_bits());

@@ -20,6 +20,7 @@
 //! index of each (deterministic), and relabelled only after a step in which beams broke.
 //! Everything is allocated once, at the start: nothing in the step allocates.
 
+use super::fragments::{find, join_intact};
 use super::{Beam, Vec2};
 
 /// The sums and the rigid motion of one fragment.
@@ -56,15 +57,6 @@ pub struct RigidMotion {
     body: Vec<Body>,
 }
 
-fn find(parent: &mut [u32], mut x: u32) -> u32 {
-    while parent[x as usize] != x {
-        let p = parent[x as usize];
-        parent[x as usize] = parent[p as usize];
-        x = p;
-    }
-    x
-}
-
 impl RigidMotion {
     /// The motion bookkeeping of `n` polygons, labelled by the intact beams.
     pub fn new(n: usize, beams: &[Beam], broken: &[bool]) -> RigidMotion {
@@ -79,19 +71,7 @@ impl RigidMotion {
 
     /// Labels every polygon with its fragment over the beams not `broken`.
     pub fn relabel(&mut self, beams: &[Beam], broken: &[bool]) {
-        for (i, p) in self.parent.iter_mut().enumerate() {
-            *p = i as u32;
-        }
-        for (b, &gone) in beams.iter().zip(broken) {
-            if gone {
-                continue;
-            }
-            let (ri, rj) = (find(&mut self.parent, b.i), find(&mut self.parent, b.j));
-            if ri != rj {
-                let (lo, hi) = if ri < rj { (ri, rj) } else { (rj, ri) };
-                self.parent[hi as usize] = lo;
-            }
-        }
+        join_intact(&mut self.parent, beams, broken);
         for i in 0..self.label.len() {
             self.label[i] = find(&mut self.parent, i as u32);
         }
@@ -149,18 +129,7 @@ impl RigidMotion {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn beam(i: u32, j: u32) -> Beam {
-        Beam {
-            i,
-            j,
-            l0: 1.0,
-            width: 1.0,
-            inertia: 1.0 / 12.0,
-            dir0: Vec2::new(1.0, 0.0),
-            edge: [Vec2::zeros(), Vec2::zeros()],
-        }
-    }
+    use crate::sim::fragments::test_beam as beam;
 
     /// A rigid motion (translation plus rotation) has no relative part; a polygon
     /// alone is never damped.
