@@ -33,6 +33,19 @@ description = \"tests/slurm.rs\"\n\
 const JOBS: i64 = 12;
 const TASKS: u32 = 4;
 
+/// A coarse grid for `shatter refine`: 15 jobs at R = 6 cm (5 velocities, 3 seeds),
+/// each well under a second. The model's parameters are model 3's, pinned, so that
+/// where the critical points lie (hence what `refine` adds) does not follow the
+/// defaults of the day.
+const REFINE_SPEC: &str = "name = \"slurm-refine\"\n\
+description = \"tests/slurm.rs, refined\"\n\
+[model]\npolygon_size = 1.0\nyoung_modulus = 1e10\nfriction = 0.3\ndisorder = 0.8\n\
+eps_th = 0.022\ntheta_th = 0.55\nweibull_k = 0.0\ninternal_damping = 0.0\n\
+[sweep]\nradius = [6.0]\nv0 = [150.0, 300.0, 450.0, 600.0, 900.0]\ntheta = [90.0]\nseeds = 3\n\
+[output]\nseries_every = 200\n";
+const COARSE_JOBS: i64 = 15;
+const REFINE_TASKS: u32 = 3;
+
 fn check(out: Output, what: &str) -> String {
     assert!(
         out.status.success(),
@@ -58,24 +71,26 @@ fn on_path(program: &str) -> bool {
         .is_some_and(|path| std::env::split_paths(&path).any(|dir| dir.join(program).is_file()))
 }
 
-/// The merged database holds every job of the campaign exactly once, done, with the
-/// same observables, fragments, series and breaks as the local run; `status` works.
-fn assert_matches_local(merged: &Path, local: &Path, dir: &Path) {
+/// The merged database holds every job of campaign `name` (`jobs` of them) exactly
+/// once, done, with the same observables, fragments, series, breaks, campaign links
+/// (round included) and refined velocities as the local run; `status` counts them
+/// all done.
+fn assert_matches_local(merged: &Path, local: &Path, dir: &Path, name: &str, jobs: i64) {
     let m = db(merged);
-    assert_eq!(int(&m, "SELECT count(*) FROM jobs"), JOBS);
-    assert_eq!(int(&m, "SELECT count(DISTINCT key) FROM jobs"), JOBS);
+    assert_eq!(int(&m, "SELECT count(*) FROM jobs"), jobs);
+    assert_eq!(int(&m, "SELECT count(DISTINCT key) FROM jobs"), jobs);
     assert_eq!(
         int(&m, "SELECT count(*) FROM jobs WHERE status = 'done'"),
-        JOBS
+        jobs
     );
     assert_eq!(
         int(
             &m,
-            "SELECT count(*) FROM campaign_jobs WHERE campaign = 'slurm-tiny'"
+            &format!("SELECT count(*) FROM campaign_jobs WHERE campaign = '{name}'")
         ),
-        JOBS
+        jobs
     );
-    assert_eq!(int(&m, "SELECT count(*) FROM runs"), JOBS);
+    assert_eq!(int(&m, "SELECT count(*) FROM runs"), jobs);
     assert_eq!(
         int(&m, "SELECT count(*) FROM jobs WHERE host IS NULL OR code_version IS NULL OR finished_at IS NULL"),
         0,
@@ -88,7 +103,7 @@ fn assert_matches_local(merged: &Path, local: &Path, dir: &Path) {
         e_broken, plate_force_max, t_plate_force_max, t_first_contact, steps, dt, t_end, stop_reason
         FROM runs ORDER BY key";
     let want = dump(&l, observables);
-    assert_eq!(want.len() as i64, JOBS);
+    assert_eq!(want.len() as i64, jobs);
     let got = dump(&m, observables);
     for (w, g) in want.iter().zip(&got) {
         assert_eq!(w, g, "runs row differs");
@@ -99,21 +114,24 @@ fn assert_matches_local(merged: &Path, local: &Path, dir: &Path) {
         "SELECT * FROM fragments ORDER BY key, idx",
         "SELECT * FROM series ORDER BY key, idx",
         "SELECT * FROM breaks ORDER BY key, idx",
-        "SELECT campaign, key, position FROM campaign_jobs ORDER BY campaign, key",
+        "SELECT campaign, key, position, round FROM campaign_jobs ORDER BY campaign, key",
+        "SELECT campaign, axis, radius, theta, model_point, velocity, round, criterion
+         FROM refinements ORDER BY campaign, radius, theta, model_point, velocity",
     ] {
         assert_eq!(dump(&l, sql), dump(&m, sql), "{sql}");
     }
     let db = merged.to_str().unwrap();
-    let status = ok(&["status", "--db", db, "slurm-tiny"], dir);
+    let status = ok(&["status", "--db", db, name], dir);
     let row: Vec<&str> = status
         .lines()
-        .find(|l| l.starts_with("slurm-tiny "))
+        .find(|l| l.starts_with(&format!("{name} ")))
         .unwrap_or_else(|| panic!("no campaign row in\n{status}"))
         .split_whitespace()
         .collect();
+    let n = jobs.to_string();
     assert_eq!(
         row[1..6],
-        ["12", "0", "0", "12", "0"],
+        [n.as_str(), "0", "0", n.as_str(), "0"],
         "jobs pending running done failed:\n{status}"
     );
 }
@@ -188,19 +206,52 @@ fn slurm_unavailable() -> Option<String> {
     }
 }
 
+/// Waits until Slurm has ended the array job `array` and the merge job `merge`
+/// (submitted with `--out out`); after [`SLURM_WAIT`] from `started` it cancels them
+/// and fails with the jobs' logs.
+fn wait_for(array: &str, merge: &str, started: Instant, out: &Path) {
+    let ids = format!("{array},{merge}");
+    loop {
+        let q = Command::new("squeue")
+            .args(["-h", "-o", "%i %T", "-j", &ids])
+            .output()
+            .expect("run squeue");
+        let listed = String::from_utf8_lossy(&q.stdout).trim().to_string();
+        // squeue lists only pending and running jobs; once both ids are gone (or
+        // forgotten: "Invalid job id"), the array and the merge have ended.
+        if listed.is_empty() {
+            return;
+        }
+        if started.elapsed() > SLURM_WAIT {
+            let _ = Command::new("scancel").args([array, merge]).status();
+            panic!(
+                "Slurm jobs still queued after {SLURM_WAIT:?}:\n{listed}\n{}",
+                logs(out)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(500));
+    }
+}
+
+/// Skips the real Slurm test `test` (printing why) where no Slurm answers; under
+/// `CI=true` fails instead. Returns whether the test is to run.
+fn slurm_or_skip(test: &str) -> bool {
+    let Some(why) = slurm_unavailable() else {
+        return true;
+    };
+    // CI installs and starts a one-node Slurm (.ci/slurm-up.sh): there a missing
+    // controller is a failure, not a reason to skip.
+    assert!(
+        std::env::var("CI").as_deref() != Ok("true"),
+        "CI=true but the real Slurm test cannot run: {why}"
+    );
+    eprintln!("SKIPPED {test}: {why} (.ci/slurm-up.sh installs and starts a one-node Slurm)");
+    false
+}
+
 #[test]
 fn real_slurm_array_and_merge_match_a_local_run() {
-    if let Some(why) = slurm_unavailable() {
-        // CI installs and starts a one-node Slurm (.ci/slurm-up.sh): there a missing
-        // controller is a failure, not a reason to skip.
-        assert!(
-            std::env::var("CI").as_deref() != Ok("true"),
-            "CI=true but the real Slurm test cannot run: {why}"
-        );
-        eprintln!(
-            "SKIPPED real_slurm_array_and_merge_match_a_local_run: {why} \
-             (.ci/slurm-up.sh installs and starts a one-node Slurm)"
-        );
+    if !slurm_or_skip("real_slurm_array_and_merge_match_a_local_run") {
         return;
     }
     let started = Instant::now();
@@ -255,27 +306,7 @@ fn real_slurm_array_and_merge_match_a_local_run() {
         dir,
     );
 
-    let ids = format!("{array},{merge}");
-    loop {
-        let q = Command::new("squeue")
-            .args(["-h", "-o", "%i %T", "-j", &ids])
-            .output()
-            .expect("run squeue");
-        let listed = String::from_utf8_lossy(&q.stdout).trim().to_string();
-        // squeue lists only pending and running jobs; once both ids are gone (or
-        // forgotten: "Invalid job id"), the array and the merge have ended.
-        if listed.is_empty() {
-            break;
-        }
-        if started.elapsed() > SLURM_WAIT {
-            let _ = Command::new("scancel").args([&array, &merge]).status();
-            panic!(
-                "Slurm jobs still queued after {SLURM_WAIT:?}:\n{listed}\n{}",
-                logs(&out)
-            );
-        }
-        std::thread::sleep(Duration::from_millis(500));
-    }
+    wait_for(&array, &merge, started, &out);
     let log = logs(&out);
     assert!(
         log.contains(&format!(
@@ -290,9 +321,258 @@ fn real_slurm_array_and_merge_match_a_local_run() {
             "shard {k}\n{log}"
         );
     }
-    assert_matches_local(&merged, &local, dir);
+    assert_matches_local(&merged, &local, dir, "slurm-tiny", JOBS);
     eprintln!(
         "real Slurm: array {array} and merge {merge} done and checked in {:.1} s",
+        started.elapsed().as_secs_f64()
+    );
+}
+
+/// The numbers of `  adds N velocities x S seed(s) = M job(s)` in `refine`'s output.
+fn refine_adds(said: &str) -> (i64, i64) {
+    let line = said
+        .lines()
+        .find(|l| l.trim_start().starts_with("adds "))
+        .unwrap_or_else(|| panic!("refine added nothing:\n{said}"));
+    let n = |w: &str| -> i64 {
+        id_after(line, w)
+            .parse()
+            .unwrap_or_else(|e| panic!("{line}: {e}"))
+    };
+    (n("adds"), n("="))
+}
+
+/// The critical points of `DIR/fits.json`.
+fn critical_points(dir: &Path) -> Vec<serde_json::Value> {
+    let text = std::fs::read_to_string(dir.join("fits.json")).unwrap();
+    let json: serde_json::Value = serde_json::from_str(&text).unwrap();
+    json["critical_points"].as_array().unwrap().clone()
+}
+
+/// Refinement after a Slurm campaign: a coarse grid run as a real array and merged;
+/// `shatter refine --no-run` on the merged database adds velocities, pending; a
+/// second `shatter slurm` shards them (the same --out: each shard database keeps its
+/// coarse runs, so the tasks run only the refined jobs) and merges them back. The
+/// merged database then equals a local run of the same (coarse run, the same refine,
+/// `shatter run`), and its report has the refined round.
+#[test]
+fn real_slurm_runs_the_refined_jobs_of_a_merged_database() {
+    if !slurm_or_skip("real_slurm_runs_the_refined_jobs_of_a_merged_database") {
+        return;
+    }
+    let started = Instant::now();
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path();
+    let spec = dir.join("refine.toml");
+    std::fs::write(&spec, REFINE_SPEC).unwrap();
+    let merged = dir.join("merged.sqlite");
+    let m_db = merged.to_str().unwrap();
+    let out = dir.join("slurm");
+    let tasks = REFINE_TASKS.to_string();
+    let submit = || {
+        let printed = ok(
+            &[
+                "slurm",
+                spec.to_str().unwrap(),
+                "--tasks",
+                &tasks,
+                "--submit",
+                "--db",
+                m_db,
+                "--out",
+                out.to_str().unwrap(),
+                "--time",
+                "10",
+            ],
+            dir,
+        );
+        let array = id_after(&printed, "array job");
+        let merge = id_after(&printed, "merge job");
+        (printed, array, merge)
+    };
+    let merge_line = |added: i64, present: i64| {
+        format!(
+            "merged {REFINE_TASKS} shard(s) into {}: {added} done job(s) added, {present} already present",
+            merged.display()
+        )
+    };
+
+    // 1. The coarse grid as an array, merged; meanwhile the same locally.
+    let (printed, array, merge) = submit();
+    assert!(
+        printed.contains(&format!(
+            "campaign slurm-refine: {COARSE_JOBS} jobs in {REFINE_TASKS} task(s)"
+        )),
+        "{printed}"
+    );
+    let local = dir.join("local.sqlite");
+    let l_db = local.to_str().unwrap();
+    ok(&["run", "refine.toml", "--db", l_db, "--jobs", "1"], dir);
+    wait_for(&array, &merge, started, &out);
+    let log = logs(&out);
+    assert!(log.contains(&merge_line(COARSE_JOBS, 0)), "{log}");
+
+    // 2. Refine the merged database without running.
+    let refine = |db: &str| {
+        ok(
+            &[
+                "refine",
+                "slurm-refine",
+                "--db",
+                db,
+                "--rounds",
+                "1",
+                "--points",
+                "2",
+                "--no-run",
+            ],
+            dir,
+        )
+    };
+    let said = refine(m_db);
+    let (velocities, refined) = refine_adds(&said);
+    assert!(velocities > 0, "{said}");
+    assert_eq!(refined, 3 * velocities, "every seed: {said}");
+    let jobs = COARSE_JOBS + refined;
+    {
+        let c = db(&merged);
+        assert_eq!(
+            int(
+                &c,
+                "SELECT count(*) FROM refinements WHERE campaign = 'slurm-refine' AND round = 1"
+            ),
+            velocities
+        );
+        assert_eq!(int(&c, "SELECT count(*) FROM refinements"), velocities);
+        // The pending jobs are exactly the refined velocities with every seed, linked
+        // to the campaign as round 1.
+        let pending = dump(
+            &c,
+            "SELECT v0, seed FROM jobs WHERE status = 'pending' ORDER BY v0, seed",
+        );
+        let want = dump(
+            &c,
+            "SELECT r.velocity, s.column1 FROM refinements r, (VALUES (1), (2), (3)) s
+             ORDER BY 1, 2",
+        );
+        assert_eq!(pending, want);
+        assert_eq!(
+            dump(
+                &c,
+                "SELECT key FROM jobs WHERE status = 'pending' ORDER BY key"
+            ),
+            dump(
+                &c,
+                "SELECT key FROM campaign_jobs WHERE campaign = 'slurm-refine' AND round = 1
+                 ORDER BY key"
+            )
+        );
+        assert_eq!(
+            int(&c, "SELECT count(*) FROM jobs WHERE status = 'done'"),
+            COARSE_JOBS
+        );
+    }
+    let plan = ok(&["plan", "refine.toml", "--db", m_db], dir);
+    for want in [
+        format!("refined ({velocities} velocities from `shatter refine`, {refined} jobs"),
+        format!("{COARSE_JOBS} done, {refined} pending"),
+    ] {
+        assert!(plan.contains(&want), "{want:?} not in\n{plan}");
+    }
+
+    // The same refine locally (the same coarse runs: the same velocities), then run.
+    let same = |text: &str| -> Vec<String> {
+        // The hint names the spec as registered: absolute by the tasks, relative here.
+        text.lines()
+            .filter(|l| !l.contains("registered as pending"))
+            .map(String::from)
+            .collect()
+    };
+    assert_eq!(same(&refine(l_db)), same(&said));
+    ok(&["run", "refine.toml", "--db", l_db, "--jobs", "1"], dir);
+
+    // 3. The refined jobs as a second array, merged into the same database.
+    let second = Instant::now();
+    let (printed, array, merge) = submit();
+    for want in [
+        format!("{velocities} refined velocities (1 round(s) of `shatter refine` in {m_db})"),
+        format!("campaign slurm-refine: {jobs} jobs in {REFINE_TASKS} task(s)"),
+        format!("note: {REFINE_TASKS} shard database(s) from an earlier submission"),
+    ] {
+        assert!(printed.contains(&want), "{want:?} not in\n{printed}");
+    }
+    wait_for(&array, &merge, second, &out);
+    let log = logs(&out);
+    assert!(log.contains(&merge_line(refined, COARSE_JOBS)), "{log}");
+    // Each job ran once over both arrays: the second array's tasks ran the refined
+    // jobs only, their coarse jobs being done in their shard databases.
+    let mut ran = 0;
+    let mut runs = 0;
+    for k in 1..=REFINE_TASKS {
+        let task = std::fs::read_to_string(out.join(format!("logs/task-{array}_{k}.out")))
+            .unwrap_or_else(|e| panic!("task {k} of array {array}: {e}\n{log}"));
+        let line = task
+            .lines()
+            .find(|l| l.starts_with("campaign slurm-refine: "))
+            .unwrap_or_else(|| panic!("task {k}:\n{task}"));
+        ran += id_after(line, "done,").parse::<i64>().unwrap();
+        let shard = out.join(format!("shards/{k}.sqlite"));
+        runs += int(&db(&shard), "SELECT count(*) FROM runs");
+    }
+    assert_eq!(ran, refined, "{log}");
+    assert_eq!(runs, jobs, "{log}");
+
+    // 4. Nothing pending; the same as the local run, refined velocities included.
+    assert_matches_local(&merged, &local, dir, "slurm-refine", jobs);
+    assert_eq!(
+        int(
+            &db(&merged),
+            "SELECT count(*) FROM campaign_jobs WHERE round = 1"
+        ),
+        refined
+    );
+
+    // The report has the refined round, with the same critical points as the local one.
+    for (db, to) in [(m_db, "report-merged"), (l_db, "report-local")] {
+        ok(&["report", "slurm-refine", "--db", db, "--out", to], dir);
+    }
+    let got = critical_points(&dir.join("report-merged"));
+    assert_eq!(got.len(), 3, "{got:?}");
+    for c in &got {
+        assert_eq!(c["rounds"].as_i64(), Some(1), "{c}");
+        assert!(c["bracket_v0"].is_array(), "{c}");
+    }
+    assert_eq!(got, critical_points(&dir.join("report-local")));
+    let md = std::fs::read_to_string(dir.join("report-merged/report.md")).unwrap();
+    assert!(
+        md.contains("| bracket_lo (cm/s) | bracket_hi (cm/s) | rounds |"),
+        "{md}"
+    );
+    // Its table: per criterion the bracket (columns 8 and 9) and the round (10).
+    let rows: Vec<Vec<&str>> = md
+        .lines()
+        .filter(|l| l.starts_with("| 6 | 90 | "))
+        .map(|l| l.split('|').map(str::trim).collect())
+        .collect();
+    assert_eq!(rows.len(), 3, "{md}");
+    for (row, c) in rows.iter().zip(&got) {
+        assert_eq!(row[3], c["method"].as_str().unwrap(), "{md}");
+        let bracket = c["bracket_v0"].as_array().unwrap();
+        for (cell, v) in row[8..10].iter().zip(bracket) {
+            // Printed to 0.1 cm/s.
+            let (cell, v) = (cell.parse::<f64>().unwrap(), v.as_f64().unwrap());
+            assert!((cell - v).abs() <= 0.05 + 1e-9, "{cell} vs {v}: {md}");
+        }
+        assert_eq!(row[10], "1", "{md}");
+    }
+    // The figures mark the refined velocities.
+    let svg = std::fs::read_to_string(dir.join("report-merged/masses_vs_vn_R6.svg")).unwrap();
+    assert!(
+        svg.contains("refined v0"),
+        "no refined series in the figure"
+    );
+    eprintln!(
+        "real Slurm: a coarse array, refine ({velocities} velocities, {refined} jobs) and a second array done and checked in {:.1} s",
         started.elapsed().as_secs_f64()
     );
 }
@@ -369,7 +649,7 @@ fn scripts_run_by_hand_match_a_local_run() {
         first.contains(": 12 done job(s) added, 0 already present"),
         "{first}"
     );
-    assert_matches_local(&merged, &local, dir);
+    assert_matches_local(&merged, &local, dir, "slurm-tiny", JOBS);
 
     // Merging again changes nothing.
     let before = digest(&merged);

@@ -6,7 +6,10 @@
 //! `submit.sh`, which submits both. Every path in the scripts is absolute (this
 //! binary, the spec, DIR, FILE), so they run from any directory on a shared file
 //! system. A task killed half way loses only its unfinished jobs: its shard holds the
-//! finished ones, which the merge takes; submitting again resumes the shards.
+//! finished ones, which the merge takes; submitting again resumes the shards. A task
+//! skips only the jobs its own shard database has done: after `shatter refine` on
+//! FILE, submitting with the same DIR runs only the refined jobs, while a new DIR runs
+//! the done ones again (it says so).
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -14,7 +17,7 @@ use std::process::Command;
 use anyhow::{bail, Context};
 
 use shatter::campaign;
-use shatter::store::Store;
+use shatter::store::{JobState, Store};
 
 /// Arguments of `shatter slurm`.
 #[derive(Debug, clap::Args)]
@@ -90,6 +93,8 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         std::path::absolute(p).with_context(|| format!("{what} {}: resolving", p.display()))
     };
     let db = absolute(&args.db, "--db")?;
+    // Jobs of the campaign done in --db already (a resubmission after `shatter refine`).
+    let mut done_in_db = 0;
     if let Some(parent) = db.parent().filter(|p| !p.is_dir()) {
         bail!(
             "--db {}: directory {} does not exist (the merge would fail after the run)",
@@ -106,6 +111,12 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         // The velocities `shatter refine` added there are part of the campaign; the
         // shard databases get them below, so that every task expands the same jobs.
         campaign = super::with_refinements(campaign, &store)?;
+        let keys: Vec<String> = campaign.jobs.iter().map(|j| j.key.clone()).collect();
+        done_in_db = store
+            .states(&keys)?
+            .values()
+            .filter(|s| **s == JobState::Done)
+            .count();
     }
     let out = absolute(
         &args
@@ -207,6 +218,9 @@ pub fn run(args: Args) -> anyhow::Result<()> {
             plan.shards_dir().display()
         );
     }
+    if let Some(note) = rerun_note(done_in_db, existing, &plan) {
+        println!("{note}");
+    }
     let (array, merge, submit) = plan.script_paths();
     println!(
         "wrote {}, {} and {}",
@@ -233,6 +247,19 @@ pub fn run(args: Args) -> anyhow::Result<()> {
         plan.logs_dir().display()
     );
     Ok(())
+}
+
+/// The warning that the tasks will run again the `done` jobs that --db holds: a task
+/// skips only what its own shard database has done, and there are none (`existing`)
+/// in DIR/shards, as when DIR is not the --out of the earlier submission.
+fn rerun_note(done: usize, existing: usize, plan: &Plan) -> Option<String> {
+    (done > 0 && existing == 0).then(|| {
+        format!(
+            "note: {done} job(s) of the campaign are done in {} but {} holds no shard database: the tasks run them again (the merge keeps the results already there); to run only the rest, pass the --out of the submission that ran them",
+            plan.db.display(),
+            plan.shards_dir().display()
+        )
+    })
 }
 
 impl Plan {
@@ -611,6 +638,20 @@ mod tests {
             s.contains("--dependency=afterany:\"$array\" '/scratch/u/slurm/demo/merge.sbatch'"),
             "{s}"
         );
+    }
+
+    #[test]
+    fn a_resubmission_without_the_earlier_shards_says_it_reruns_done_jobs() {
+        let p = plan();
+        let note = rerun_note(15, 0, &p).unwrap();
+        assert!(
+            note.starts_with("note: 15 job(s) of the campaign are done in /home/u/shatter.sqlite but /scratch/u/slurm/demo/shards holds no shard database"),
+            "{note}"
+        );
+        // The earlier shard databases are there (they skip their done jobs), or
+        // nothing is done yet.
+        assert_eq!(rerun_note(15, 3, &p), None);
+        assert_eq!(rerun_note(0, 0, &p), None);
     }
 
     #[test]
