@@ -549,7 +549,12 @@ fn real_slurm_runs_the_refined_jobs_of_a_merged_database() {
         "{md}"
     );
     // Its table: per criterion the bracket (columns 8 and 9) and the round (10).
-    let rows: Vec<Vec<&str>> = md
+    let table = md
+        .split("### Critical points")
+        .nth(1)
+        .and_then(|t| t.split("CSV: `critical_points.csv`").next())
+        .expect("the critical-points table");
+    let rows: Vec<Vec<&str>> = table
         .lines()
         .filter(|l| l.starts_with("| 6 | 90 | "))
         .map(|l| l.split('|').map(str::trim).collect())
