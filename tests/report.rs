@@ -427,10 +427,13 @@ fn unknown_or_missing_campaign_fails_with_one_line() {
 #[test]
 fn a_model_sweep_reports_each_point_and_sets_them_side_by_side() {
     let dir = tempfile::tempdir().unwrap();
-    let spec = "name = \"ms\"\n[sweep]\nradius = [3.0]\n\
+    // The strength pinned (the first model-4 calibration), so that every criterion is
+    // bracketed on this grid of a tiny disc whatever the defaults.
+    let spec =
+        "name = \"ms\"\n[model]\neps_th = 0.0075\ntheta_th = 0.275\n[sweep]\nradius = [3.0]\n\
                 v0 = [200.0, 400.0, 700.0, 1000.0, 1500.0]\ntheta = [90.0]\nseeds = 2\n\
                 weibull_k = [0.0, 4.0]\nfriction = [0.3]\n[output]\nseries_every = 100\n";
-    let one = "name = \"one\"\n[model]\nfriction = 0.3\n[sweep]\nradius = [3.0]\n\
+    let one = "name = \"one\"\n[model]\nfriction = 0.3\neps_th = 0.0075\ntheta_th = 0.275\n[sweep]\nradius = [3.0]\n\
                v0 = [200.0, 400.0, 700.0, 1000.0, 1500.0]\ntheta = [90.0]\nseeds = 2\n\
                weibull_k = [0.0, 4.0]\n[output]\nseries_every = 100\n";
     std::fs::write(dir.path().join("one.toml"), one).unwrap();

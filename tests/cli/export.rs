@@ -71,7 +71,12 @@ fn files(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
 #[test]
 fn a_lean_export_keeps_what_the_report_reads_and_merges() {
     let d = Dir::new();
-    d.write("c.toml", &tiny_spec("c", &[300.0, 600.0, 900.0], 6));
+    // The strength of the first model-4 calibration, pinned: at the later, weaker
+    // defaults this tiny disc breaks into so many fragments (kept in both files) that
+    // the share of break and series rows the lean file drops is smaller.
+    let spec = tiny_spec("c", &[300.0, 600.0, 900.0], 6)
+        .replace("[model]\n", "[model]\neps_th = 0.0075\ntheta_th = 0.275\n");
+    d.write("c.toml", &spec);
     d.ok(&["run", "c.toml", "--db", "w.sqlite", "--jobs", "2"]);
     for sub in ["full", "lean"] {
         std::fs::create_dir(d.path(sub)).unwrap();
