@@ -233,6 +233,31 @@ fn wait_for(array: &str, merge: &str, started: Instant, out: &Path) {
     }
 }
 
+/// Submits campaign `spec` as a real Slurm array of `tasks` tasks (10 minutes each)
+/// with its merge into `db`, scripts in `out`; returns what `shatter slurm` printed and
+/// the ids of the array job and the merge job.
+fn submit(spec: &Path, tasks: u32, db: &Path, out: &Path, dir: &Path) -> (String, String, String) {
+    let printed = ok(
+        &[
+            "slurm",
+            spec.to_str().unwrap(),
+            "--tasks",
+            &tasks.to_string(),
+            "--submit",
+            "--db",
+            db.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--time",
+            "10",
+        ],
+        dir,
+    );
+    let array = id_after(&printed, "array job");
+    let merge = id_after(&printed, "merge job");
+    (printed, array, merge)
+}
+
 /// Skips the real Slurm test `test` (printing why) where no Slurm answers; under
 /// `CI=true` fails instead. Returns whether the test is to run.
 fn slurm_or_skip(test: &str) -> bool {
@@ -261,25 +286,7 @@ fn real_slurm_array_and_merge_match_a_local_run() {
     std::fs::write(&spec, SPEC).unwrap();
     let merged = dir.join("merged.sqlite");
     let out = dir.join("slurm");
-    let tasks = TASKS.to_string();
-    let printed = ok(
-        &[
-            "slurm",
-            spec.to_str().unwrap(),
-            "--tasks",
-            &tasks,
-            "--submit",
-            "--db",
-            merged.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--time",
-            "10",
-        ],
-        dir,
-    );
-    let array = id_after(&printed, "array job");
-    let merge = id_after(&printed, "merge job");
+    let (_, array, merge) = submit(&spec, TASKS, &merged, &out, dir);
     let script = std::fs::read_to_string(out.join("array.sbatch")).unwrap();
     // The tasks run a copy of the binary in --out (the same bytes).
     let copy = out.join("shatter");
@@ -368,28 +375,7 @@ fn real_slurm_runs_the_refined_jobs_of_a_merged_database() {
     let merged = dir.join("merged.sqlite");
     let m_db = merged.to_str().unwrap();
     let out = dir.join("slurm");
-    let tasks = REFINE_TASKS.to_string();
-    let submit = || {
-        let printed = ok(
-            &[
-                "slurm",
-                spec.to_str().unwrap(),
-                "--tasks",
-                &tasks,
-                "--submit",
-                "--db",
-                m_db,
-                "--out",
-                out.to_str().unwrap(),
-                "--time",
-                "10",
-            ],
-            dir,
-        );
-        let array = id_after(&printed, "array job");
-        let merge = id_after(&printed, "merge job");
-        (printed, array, merge)
-    };
+    let submit_here = || submit(&spec, REFINE_TASKS, &merged, &out, dir);
     let merge_line = |added: i64, present: i64| {
         format!(
             "merged {REFINE_TASKS} shard(s) into {}: {added} done job(s) added, {present} already present",
@@ -398,7 +384,7 @@ fn real_slurm_runs_the_refined_jobs_of_a_merged_database() {
     };
 
     // 1. The coarse grid as an array, merged; meanwhile the same locally.
-    let (printed, array, merge) = submit();
+    let (printed, array, merge) = submit_here();
     assert!(
         printed.contains(&format!(
             "campaign slurm-refine: {COARSE_JOBS} jobs in {REFINE_TASKS} task(s)"
@@ -493,7 +479,7 @@ fn real_slurm_runs_the_refined_jobs_of_a_merged_database() {
 
     // 3. The refined jobs as a second array, merged into the same database.
     let second = Instant::now();
-    let (printed, array, merge) = submit();
+    let (printed, array, merge) = submit_here();
     for want in [
         format!("{velocities} refined velocities (1 round(s) of `shatter refine` in {m_db})"),
         format!("campaign slurm-refine: {jobs} jobs in {REFINE_TASKS} task(s)"),

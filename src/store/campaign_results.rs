@@ -11,6 +11,7 @@ use std::collections::HashMap;
 use rusqlite::{params, Connection};
 
 use super::db::StoreError;
+use super::export::SERIES_SUMMARY;
 use crate::sim::Break;
 
 /// Result alias of the reads.
@@ -383,40 +384,34 @@ fn load_series_summaries(
         .map(|(i, r)| (r.key.as_str(), i))
         .collect();
     let mut out = vec![None; runs.len()];
-    let mut stmt = conn.prepare(
-        "WITH s AS (SELECT s.key, s.t, s.plate_force, s.e_kinetic
+    // The runs' series, keyed by job key, summarised as a lean export summarises them
+    // (`SERIES_SUMMARY`), and the summaries that lean runs hold in their stead.
+    let mut stmt = conn.prepare(&format!(
+        "WITH s AS (SELECT s.key AS run, s.t, s.plate_force, s.e_kinetic
                     FROM campaign_jobs cj JOIN series s ON s.key = cj.key
                     WHERE cj.campaign = ?1
                       AND (?2 IS NULL OR cj.key IN (SELECT value FROM json_each(?2)))),
-              a AS (SELECT key, COUNT(*) AS n, MIN(t) AS t0, MAX(t) AS t1,
-                           MIN(e_kinetic) AS ek,
-                           MIN(CASE WHEN plate_force > 0 THEN t END) AS c0,
-                           MAX(CASE WHEN plate_force > 0 THEN t END) AS c1
-                    FROM s GROUP BY key)
-         SELECT a.key AS key, a.n AS n, a.t0 AS t0, a.t1 AS t1, a.ek AS ek, MIN(s.t) AS t_ek,
-                a.c0 AS c0, a.c1 AS c1
-         FROM a JOIN s ON s.key = a.key AND s.e_kinetic = a.ek
-         GROUP BY a.key
+              {SERIES_SUMMARY}
          UNION ALL
          SELECT r.key, l.series_samples, l.t_first, l.t_last, l.e_kinetic_min,
                 l.t_e_kinetic_min, l.t_contact_first, l.t_contact_last
          FROM campaign_jobs cj JOIN runs r ON r.key = cj.key
          JOIN lean_runs l ON l.run_id = r.run_id
          WHERE cj.campaign = ?1 AND l.series_samples > 0
-           AND (?2 IS NULL OR cj.key IN (SELECT value FROM json_each(?2)))",
-    )?;
+           AND (?2 IS NULL OR cj.key IN (SELECT value FROM json_each(?2)))"
+    ))?;
     let mut rows = stmt.query(params![name, scope])?;
     while let Some(r) = rows.next()? {
-        let key = r.get_ref("key")?.as_str().map_err(rusqlite::Error::from)?;
+        let key = r.get_ref("run")?.as_str().map_err(rusqlite::Error::from)?;
         let Some(&i) = index.get(key) else { continue };
-        let c0: Option<f64> = r.get("c0")?;
-        let c1: Option<f64> = r.get("c1")?;
+        let c0: Option<f64> = r.get("t_contact_first")?;
+        let c1: Option<f64> = r.get("t_contact_last")?;
         out[i] = Some(SeriesSummary {
-            samples: r.get::<_, i64>("n")? as usize,
-            t_first: r.get("t0")?,
-            t_last: r.get("t1")?,
-            e_kinetic_min: r.get("ek")?,
-            t_e_kinetic_min: r.get("t_ek")?,
+            samples: r.get::<_, i64>("series_samples")? as usize,
+            t_first: r.get("t_first")?,
+            t_last: r.get("t_last")?,
+            e_kinetic_min: r.get("e_kinetic_min")?,
+            t_e_kinetic_min: r.get("t_e_kinetic_min")?,
             contact: c0.zip(c1),
         });
     }

@@ -62,8 +62,9 @@ const LEAN_COLUMNS: &str =
 /// rows that the caller defines as a CTE before it: per run the sample count, the
 /// first and last time, the smallest kinetic energy and the earliest time it is
 /// reached, the first and last time of a positive plate force, in the columns of
-/// [`LEAN_COLUMNS`] after `run`. `shatter report` reads the same aggregates of
-/// stored series (`campaign_results`), so a stored summary stands in for the rows.
+/// [`LEAN_COLUMNS`] after `run`. `shatter report` summarises stored series with this
+/// same query (`campaign_results`, `run` being the job key there), so a stored
+/// summary stands in for the rows.
 pub(crate) const SERIES_SUMMARY: &str = "
     a AS (SELECT run, COUNT(*) AS n, MIN(t) AS t0, MAX(t) AS t1, MIN(e_kinetic) AS ek,
                  MIN(CASE WHEN plate_force > 0 THEN t END) AS c0,
@@ -196,20 +197,24 @@ fn export_into(
         .map_err(wrap)?;
         if detail == Detail::Lean {
             // Per grid point (parameters but the seed, model version) the done run
-            // of the lowest seed keeps its rows; every other run gets its summary.
+            // of the lowest seed keeps its rows; every other run (not lean already)
+            // gets its summary, one of none if it has no series sample.
+            tx.execute_batch(
+                "CREATE TEMP TABLE export_lean (run_id INTEGER PRIMARY KEY);
+                 INSERT INTO temp.export_lean (run_id)
+                 SELECT run_id FROM (
+                     SELECT m.run_id, row_number() OVER (
+                         PARTITION BY j.model_version, json_remove(j.params_json, '$.seed')
+                         ORDER BY j.seed, j.key) AS rank
+                     FROM main.runs m JOIN main.jobs j ON j.key = m.key)
+                 WHERE rank > 1 AND run_id NOT IN (SELECT run_id FROM main.lean_runs);",
+            )
+            .map_err(wrap)?;
             tx.execute(
                 &format!(
                     "INSERT INTO main.lean_runs (run_id, {LEAN_COLUMNS})
-                     WITH lean AS (
-                         SELECT run_id FROM (
-                             SELECT m.run_id, row_number() OVER (
-                                 PARTITION BY j.model_version, json_remove(j.params_json, '$.seed')
-                                 ORDER BY j.seed, j.key) AS rank
-                             FROM main.runs m JOIN main.jobs j ON j.key = m.key)
-                         WHERE rank > 1
-                           AND run_id NOT IN (SELECT run_id FROM main.lean_runs)),
-                     s AS (SELECT m.run_id AS run, x.t, x.plate_force, x.e_kinetic
-                           FROM lean JOIN main.runs m ON m.run_id = lean.run_id
+                     WITH s AS (SELECT m.run_id AS run, x.t, x.plate_force, x.e_kinetic
+                           FROM temp.export_lean lean JOIN main.runs m ON m.run_id = lean.run_id
                            JOIN src.runs sr ON sr.key = m.key
                            JOIN src.series_rows x ON x.run_id = sr.run_id),
                      {SERIES_SUMMARY}"
@@ -217,16 +222,11 @@ fn export_into(
                 [],
             )
             .map_err(wrap)?;
-            // Runs without a series sample: a summary of none.
-            tx.execute(
+            tx.execute_batch(
                 "INSERT INTO main.lean_runs (run_id, series_samples)
-                 SELECT run_id, 0 FROM (
-                     SELECT m.run_id, row_number() OVER (
-                         PARTITION BY j.model_version, json_remove(j.params_json, '$.seed')
-                         ORDER BY j.seed, j.key) AS rank
-                     FROM main.runs m JOIN main.jobs j ON j.key = m.key)
-                 WHERE rank > 1 AND run_id NOT IN (SELECT run_id FROM main.lean_runs)",
-                [],
+                 SELECT run_id, 0 FROM temp.export_lean
+                 WHERE run_id NOT IN (SELECT run_id FROM main.lean_runs);
+                 DROP TABLE temp.export_lean;",
             )
             .map_err(wrap)?;
         }
