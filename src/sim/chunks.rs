@@ -1,14 +1,17 @@
 //! How one run's loops are split over threads: the items of a loop (polygons, beams or
 //! candidate pairs) are cut into a fixed number of contiguous chunks, each handled by
-//! one call with its own scratch record, the chunks spread over a rayon pool by
-//! recursive `join` (no allocation). The caller keeps every sum whose order matters
-//! out of the chunks (a chunk only writes its own items and its own scratch, and the
-//! caller folds the scratch records in chunk order), so the results do not depend on
-//! the partition, nor on the thread count: they are bit for bit those of the serial
-//! loop.
+//! one call with its own scratch record. On a [`Team`] the threads take the chunks one
+//! by one from a shared counter (no allocation: the chunks wait in a fixed array on the
+//! stack). The caller keeps every sum whose order matters out of the chunks (a chunk
+//! only writes its own items and its own scratch, and the caller folds the scratch
+//! records in chunk order), so the results do not depend on the partition, nor on the
+//! thread count, nor on which thread took which chunk: they are bit for bit those of
+//! the serial loop.
 
-use rayon::ThreadPool;
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Mutex;
 
+use super::team::Team;
 use super::Vec2;
 
 /// Per-item data of a loop that can be cut in two at an item index, each half going
@@ -98,58 +101,104 @@ fn bound(n: usize, chunks: usize, c: usize) -> usize {
     (c * n) / chunks
 }
 
+/// The most chunks one loop may be cut into on a team.
+pub const MAX_CHUNKS: usize = 64;
+
 /// Calls `f(first, part, scratch)` once per chunk of the `n` items of `parts`, chunk
-/// `c` of `scratch.len()` getting items `c n / chunks ..` and `scratch[c]`; on `pool`
-/// (and on as many of its threads as it has) or, without one, in order on this thread.
-pub fn for_chunks<P, S, F>(pool: Option<&ThreadPool>, n: usize, parts: P, scratch: &mut [S], f: &F)
+/// `c` of `scratch.len()` (at most [`MAX_CHUNKS`]) getting items `c n / chunks ..` and
+/// `scratch[c]`; on the threads of `team` or, without one, in order on this thread.
+pub fn for_chunks<P, S, F>(team: Option<&Team>, n: usize, parts: P, scratch: &mut [S], f: &F)
 where
     P: Split,
     S: Send,
     F: Fn(usize, P, &mut S) + Sync,
 {
-    let chunks = scratch.len();
-    if chunks == 0 {
-        return;
-    }
-    match pool {
-        Some(pool) if chunks > 1 => {
-            pool.install(|| recurse(n, chunks, 0, chunks, parts, scratch, f, true))
-        }
-        _ => recurse(n, chunks, 0, chunks, parts, scratch, f, false),
-    }
+    for_chunks_beside(team, n, parts, scratch, f, || {});
 }
 
-#[allow(clippy::too_many_arguments)]
-fn recurse<P, S, F>(
+/// [`for_chunks`], and `beside` once, on whichever thread takes it first (on this
+/// thread, before the chunks, without a team): for a serial task that shares no data
+/// the chunks write, done while the other threads work on the chunks.
+pub fn for_chunks_beside<P, S, F, B>(
+    team: Option<&Team>,
     n: usize,
-    chunks: usize,
-    c0: usize,
-    c1: usize,
     parts: P,
     scratch: &mut [S],
     f: &F,
-    parallel: bool,
+    beside: B,
 ) where
     P: Split,
     S: Send,
     F: Fn(usize, P, &mut S) + Sync,
+    B: FnOnce() + Send,
 {
-    if c1 - c0 == 1 {
-        f(bound(n, chunks, c0), parts, &mut scratch[0]);
-        return;
+    let chunks = scratch.len();
+    assert!(
+        chunks <= MAX_CHUNKS,
+        "{chunks} chunks: at most {MAX_CHUNKS}"
+    );
+    let cut = |c: usize| bound(n, chunks, c + 1) - bound(n, chunks, c);
+    match team {
+        Some(team) if chunks > 1 => {
+            // Chunk c waits in slot c until a thread takes it, `beside` in its own.
+            let slots: [Mutex<Option<(P, &mut S)>>; MAX_CHUNKS] =
+                std::array::from_fn(|_| Mutex::new(None));
+            let mut rest = parts;
+            let mut scratch = scratch.iter_mut();
+            for (c, slot) in slots.iter().enumerate().take(chunks) {
+                let (part, tail) = rest.split_at(cut(c));
+                rest = tail;
+                let s = scratch.next().expect("one scratch record per chunk");
+                *lock(slot) = Some((part, s));
+            }
+            let beside = Mutex::new(Some(beside));
+            // Thread t first takes the chunks of its own block (block t of the team's
+            // threads, so that a thread handles the same items in every loop and
+            // step and their data stay in its cache), then `beside`, then whatever
+            // chunks the other threads have not yet taken.
+            let threads = team.threads();
+            let block = |t: usize| (t * chunks / threads, (t + 1) * chunks / threads);
+            let next: [AtomicUsize; MAX_CHUNKS] =
+                std::array::from_fn(|t| AtomicUsize::new(if t < threads { block(t).0 } else { 0 }));
+            let run_block = |b: usize| {
+                let end = block(b).1;
+                loop {
+                    let c = next[b].fetch_add(1, Ordering::Relaxed);
+                    if c >= end {
+                        return;
+                    }
+                    if let Some((part, s)) = lock(&slots[c]).take() {
+                        f(bound(n, chunks, c), part, s);
+                    }
+                }
+            };
+            team.run(&|t| {
+                run_block(t);
+                if let Some(b) = lock(&beside).take() {
+                    b();
+                }
+                for k in 1..threads {
+                    run_block((t + k) % threads);
+                }
+            });
+        }
+        _ => {
+            beside();
+            let mut rest = parts;
+            for (c, s) in scratch.iter_mut().enumerate() {
+                let (part, tail) = rest.split_at(cut(c));
+                rest = tail;
+                f(bound(n, chunks, c), part, s);
+            }
+        }
     }
-    let cm = (c0 + c1) / 2;
-    let (a, b) = parts.split_at(bound(n, chunks, cm) - bound(n, chunks, c0));
-    let (sa, sb) = scratch.split_at_mut(cm - c0);
-    if parallel {
-        rayon::join(
-            || recurse(n, chunks, c0, cm, a, sa, f, true),
-            || recurse(n, chunks, cm, c1, b, sb, f, true),
-        );
-    } else {
-        recurse(n, chunks, c0, cm, a, sa, f, false);
-        recurse(n, chunks, cm, c1, b, sb, f, false);
-    }
+}
+
+/// The slot's lock (a slot is taken once, so a panic elsewhere cannot leave it
+/// half-written: a poisoned lock is as good as any).
+#[inline]
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
 }
 
 #[cfg(test)]
@@ -158,13 +207,10 @@ mod tests {
 
     #[test]
     fn every_item_is_visited_once_with_its_chunk() {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(3)
-            .build()
-            .unwrap();
+        let team = Team::new(3, "test").unwrap();
         for n in [0usize, 1, 5, 17, 1000] {
             for chunks in 1..=9 {
-                for p in [None, Some(&pool)] {
+                for p in [None, Some(&team)] {
                     let mut items = vec![usize::MAX; n];
                     let mut owner = vec![usize::MAX; n];
                     let mut scratch: Vec<(usize, usize)> = vec![(0, 0); chunks];

@@ -21,6 +21,7 @@ mod params;
 mod physics_tests;
 mod rigid;
 mod strength;
+mod team;
 mod world;
 
 pub use clip::{clip_convex, polygon_area_centroid, ClipOutput};

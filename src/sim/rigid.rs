@@ -55,6 +55,8 @@ pub struct RigidMotion {
     parent: Vec<u32>,
     /// Per polygon index: the fragment it labels (used at the labels only).
     body: Vec<Body>,
+    /// The labels, in increasing order: the polygons whose `body` is used.
+    roots: Vec<u32>,
 }
 
 impl RigidMotion {
@@ -64,6 +66,7 @@ impl RigidMotion {
             label: vec![0; n],
             parent: vec![0; n],
             body: vec![Body::default(); n],
+            roots: Vec::with_capacity(n),
         };
         r.relabel(beams, broken);
         r
@@ -72,8 +75,13 @@ impl RigidMotion {
     /// Labels every polygon with its fragment over the beams not `broken`.
     pub fn relabel(&mut self, beams: &[Beam], broken: &[bool]) {
         join_intact(&mut self.parent, beams, broken);
+        self.roots.clear();
         for i in 0..self.label.len() {
-            self.label[i] = find(&mut self.parent, i as u32);
+            let l = find(&mut self.parent, i as u32);
+            self.label[i] = l;
+            if l == i as u32 {
+                self.roots.push(l);
+            }
         }
     }
 
@@ -86,8 +94,8 @@ impl RigidMotion {
         j: &[f64],
         states: impl Iterator<Item = (Vec2, Vec2, f64)>,
     ) {
-        for b in &mut self.body {
-            *b = Body::default();
+        for &r in &self.roots {
+            self.body[r as usize] = Body::default();
         }
         for (k, (x, v, w)) in states.enumerate() {
             let b = &mut self.body[self.label[k] as usize];
@@ -99,7 +107,8 @@ impl RigidMotion {
             b.i += mk * x.norm_squared() + j[k];
             b.count += 1;
         }
-        for b in &mut self.body {
+        for &r in &self.roots {
+            let b = &mut self.body[r as usize];
             if b.count < 2 {
                 continue;
             }

@@ -6,7 +6,8 @@
 //! fixed list, contacts come from a Verlet list rebuilt in O(N) from a cell grid.
 //!
 //! With more than one thread ([`World::with_threads`]) the loops over polygons, beams
-//! and pairs run in chunks on the run's own rayon pool ([`super::chunks`]). Every
+//! and pairs run in chunks on the run's own team of threads ([`super::chunks`],
+//! [`super::team`]). Every
 //! chunk computes its items' forces into per-item records and per-chunk lists; the
 //! loads of a polygon are then summed in the order of the serial loop (its beams in
 //! beam order, then its contacts in pair order, then the plate), so the results are
@@ -14,10 +15,8 @@
 
 use std::time::Instant;
 
-use rayon::ThreadPool;
-
 use super::beam::{beam_energy, beam_load, break_measure, may_break, BeamStiffness};
-use super::chunks::{for_chunks, Verts};
+use super::chunks::{for_chunks, for_chunks_beside, Verts, MAX_CHUNKS};
 use super::clip::{facing_edge, ClipOutput};
 use super::contact::{plate_contact, polygon_contact, Body, ContactLaw, PairConsts};
 use super::disc::Disc;
@@ -27,6 +26,7 @@ use super::neighbors::{NeighborList, Pair, NO_BEAM, NO_EDGE};
 use super::observe::{Break, RunOptions, RunResult, Sample, Snapshot, StopReason};
 use super::rigid::RigidMotion;
 use super::strength::{beam_thresholds, Threshold};
+use super::team::Team;
 use super::{Integrator, Params, SimError, Vec2, MODEL_VERSION};
 
 /// Energies of the current state, erg.
@@ -114,8 +114,11 @@ struct Hit {
 }
 
 /// What one chunk of a loop leaves for the serial fold, in item order; reused from
-/// step to step (cleared, never shrunk).
+/// step to step (cleared, never shrunk). Aligned to two cache lines, so that chunks on
+/// different threads never write to one line (the lengths of the vectors change with
+/// every push).
 #[derive(Debug, Default)]
+#[repr(align(128))]
 struct Scratch {
     /// Beams that break in this step: (beam, elastic energy lost, erg).
     breaks: Vec<(u32, f64)>,
@@ -214,9 +217,13 @@ fn pair_item(
     })
 }
 
-/// Chunks per thread of a run on more than one thread: more chunks than threads let
-/// rayon even out the contact loop, whose cost is uneven across the disc.
+/// Chunks per thread of a run on more than one thread: more chunks than threads even
+/// out the contact loop, whose cost is uneven across the disc (a thread that is done
+/// takes the next chunk).
 const CHUNKS_PER_THREAD: usize = 4;
+
+/// The most threads one run may be split over.
+pub const MAX_THREADS: usize = MAX_CHUNKS;
 
 /// The [`Body`] of the polygon with record `r`, its vertices taken from `verts`.
 #[inline(always)]
@@ -280,9 +287,9 @@ pub struct World {
     // Contacts.
     neighbors: NeighborList,
     law: ContactLaw,
-    // Threads: the run's own pool (None: this thread alone), and one scratch record
+    // Threads: the run's own team (None: this thread alone), and one scratch record
     // per chunk.
-    pool: Option<ThreadPool>,
+    team: Option<Team>,
     scratch: Vec<Scratch>,
     /// Beams broken so far, in order.
     pub breaks: Vec<Break>,
@@ -466,7 +473,7 @@ impl World {
             beam_out: vec![BeamOut::default(); disc.beams.len()],
             neighbors: NeighborList::new(0.1 * params.lattice.polygon_size),
             law,
-            pool: None,
+            team: None,
             scratch: vec![Scratch::default()],
             breaks: Vec::new(),
             e_broken: 0.0,
@@ -484,27 +491,29 @@ impl World {
         Ok(w)
     }
 
-    /// [`World::new`], its step's loops split over `threads` threads (a rayon pool of
-    /// its own; 0 or 1: this thread alone). The results do not depend on `threads`.
+    /// [`World::new`], its step's loops split over `threads` threads (a team of its
+    /// own, at most [`MAX_THREADS`]; 0 or 1: this thread alone). The results do not
+    /// depend on `threads`.
     pub fn with_threads(params: &Params, threads: usize) -> Result<World, SimError> {
+        if threads > MAX_THREADS {
+            return Err(SimError::Threads(format!(
+                "{threads} threads asked for, at most {MAX_THREADS}"
+            )));
+        }
         let mut w = World::new(params)?;
         if threads > 1 {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(threads)
-                .thread_name(|i| format!("shatter-sim-{i}"))
-                .build()
-                .map_err(|e| SimError::Threads(e.to_string()))?;
-            w.pool = Some(pool);
-            w.scratch = (0..threads * CHUNKS_PER_THREAD)
-                .map(|_| Scratch::default())
-                .collect();
+            let team =
+                Team::new(threads, "shatter-sim").map_err(|e| SimError::Threads(e.to_string()))?;
+            w.team = Some(team);
+            let chunks = (threads * CHUNKS_PER_THREAD).min(MAX_CHUNKS);
+            w.scratch = (0..chunks).map(|_| Scratch::default()).collect();
         }
         Ok(w)
     }
 
     /// The number of threads the step's loops run on.
     pub fn threads(&self) -> usize {
-        self.pool.as_ref().map_or(1, |p| p.current_num_threads())
+        self.team.as_ref().map_or(1, Team::threads)
     }
 
     /// Number of polygons.
@@ -587,29 +596,15 @@ impl World {
 
     /// Advances one time step.
     pub fn step(&mut self) {
-        match self.pool.take() {
-            Some(pool) => {
-                // The whole step on the pool: the chunks of its loops then start
-                // without waking a thread from outside.
-                pool.install(|| self.step_on(Some(&pool)));
-                self.pool = Some(pool);
-            }
-            None => self.step_on(None),
-        }
+        let team = self.team.take();
+        self.step_on(team.as_ref());
+        self.team = team;
     }
 
-    /// One time step, its loops on `pool` (or on this thread).
-    fn step_on(&mut self, pool: Option<&ThreadPool>) {
+    /// One time step, its loops on `team` (or on this thread).
+    fn step_on(&mut self, team: Option<&Team>) {
         let scheme = self.params.integrator;
-        self.predict_kinematics(pool, scheme);
-        if let Some(rigid) = &mut self.rigid {
-            if self.breaks.len() != self.rigid_breaks {
-                rigid.relabel(&self.disc.beams, &self.broken);
-                self.rigid_breaks = self.breaks.len();
-            }
-            let states = self.rec.iter().map(|r| (r.x, r.v, r.omega));
-            rigid.measure(&self.mass, &self.inertia, states);
-        }
+        self.predict_kinematics(team, scheme);
         if self.neighbors.needs_rebuild(&self.pos) {
             let (s, a) = (&self.adj_start, &self.adj);
             let (r_eq, mass) = (&self.r_eq, &self.mass);
@@ -621,16 +616,16 @@ impl World {
                 )
             });
         }
-        self.beam_forces(pool);
-        self.contact_forces(pool);
-        self.plate_and_correct(pool, scheme);
+        self.beam_forces(team);
+        self.contact_forces(team);
+        self.plate_and_correct(team, scheme);
         self.step += 1;
         self.t = self.step as f64 * self.dt;
     }
 
     /// Predicts every degree of freedom one step ahead and copies the predicted
     /// kinematics out, as [`World::update_kinematics`] does, in the same pass.
-    fn predict_kinematics(&mut self, pool: Option<&ThreadPool>, scheme: Integrator) {
+    fn predict_kinematics(&mut self, team: Option<&Team>, scheme: Integrator) {
         let inv_dt = 1.0 / self.dt;
         let local = &self.local;
         let verts = Verts {
@@ -645,7 +640,7 @@ impl World {
         );
         let n = self.mass.len();
         for_chunks(
-            pool,
+            team,
             n,
             parts,
             &mut self.scratch,
@@ -665,12 +660,30 @@ impl World {
 
     /// The beams' loads: the intact beams load their polygons, those that reach the
     /// breaking criterion break (in beam order: `breaks`, `e_broken`). On one thread,
-    /// the loads go straight to the polygons (which start from zero); on a pool, each
+    /// the loads go straight to the polygons (which start from zero); on a team, each
     /// beam's goes into `beam_out` and [`World::beam_loads`] sums them per polygon in
     /// the same order.
-    fn beam_forces(&mut self, pool: Option<&ThreadPool>) {
+    fn beam_forces(&mut self, team: Option<&Team>) {
         let t = self.step as f64 * self.dt;
-        let Some(pool) = pool else {
+        // The fragments' rigid motions of the predicted state, for the internal
+        // damping: on a team, beside the beam loop (it reads the broken flags as they
+        // were before this step's breaks, as the loop does).
+        let n_breaks = self.breaks.len();
+        let (beams, broken, rec) = (&self.disc.beams, &self.broken, &self.rec);
+        let (mass, inertia) = (&self.mass, &self.inertia);
+        let (rigid, rigid_breaks) = (&mut self.rigid, &mut self.rigid_breaks);
+        let mut measure = move || {
+            if let Some(rigid) = rigid {
+                if n_breaks != *rigid_breaks {
+                    rigid.relabel(beams, broken);
+                    *rigid_breaks = n_breaks;
+                }
+                let states = rec.iter().map(|r| (r.x, r.v, r.omega));
+                rigid.measure(mass, inertia, states);
+            }
+        };
+        let Some(team) = team else {
+            measure();
             for l in &mut self.load {
                 *l = Load::ZERO;
             }
@@ -702,11 +715,9 @@ impl World {
             }
             return;
         };
-        let p = &self.params;
-        let (beams, stiffness, broken, rec) =
-            (&self.disc.beams, &self.stiffness, &self.broken, &self.rec);
-        for_chunks(
-            Some(pool),
+        let (p, stiffness) = (&self.params, &self.stiffness);
+        for_chunks_beside(
+            Some(team),
             beams.len(),
             &mut self.beam_out[..],
             &mut self.scratch,
@@ -725,6 +736,7 @@ impl World {
                     }
                 }
             },
+            measure,
         );
         for s in &self.scratch {
             for &(k, energy) in &s.breaks {
@@ -740,16 +752,16 @@ impl World {
                 });
             }
         }
-        self.beam_loads(pool);
+        self.beam_loads(team);
     }
 
     /// Every polygon's load from its intact beams' records in `beam_out`, summed in
     /// beam order as the one-thread loop adds them (the loads start from zero here).
-    fn beam_loads(&mut self, pool: &ThreadPool) {
+    fn beam_loads(&mut self, team: &Team) {
         let (inc_start, inc) = (&self.inc_start, &self.inc);
         let (broken, out) = (&self.broken, &self.beam_out);
         for_chunks(
-            Some(pool),
+            Some(team),
             self.load.len(),
             &mut self.load[..],
             &mut self.scratch,
@@ -778,8 +790,8 @@ impl World {
     }
 
     /// The contacts of the candidate pairs, added to the loads in pair order (on a
-    /// pool: each chunk lists its contacts, added after in chunk order).
-    fn contact_forces(&mut self, pool: Option<&ThreadPool>) {
+    /// team: each chunk lists its contacts, added after in chunk order).
+    fn contact_forces(&mut self, team: Option<&Team>) {
         let (rec, verts, broken, law) = (&self.rec, &self.verts, &self.broken, &self.law);
         let add = |load: &mut [Load], h: &Hit| {
             let (i, j) = (h.i as usize, h.j as usize);
@@ -789,7 +801,7 @@ impl World {
             load[i].t -= h.t_i;
         };
         let pairs = &mut self.neighbors.pairs[..];
-        let Some(pool) = pool else {
+        let Some(team) = team else {
             let clip = &mut self.scratch[0].clip;
             for pair in pairs {
                 if let Some(h) = pair_item(law, pair, rec, verts, broken, clip) {
@@ -799,7 +811,7 @@ impl World {
             return;
         };
         for_chunks(
-            Some(pool),
+            Some(team),
             pairs.len(),
             pairs,
             &mut self.scratch,
@@ -824,7 +836,7 @@ impl World {
     /// (into `pos`, `psi` and the records), leaving the rotations and world vertices
     /// stale: what the end of a step needs (the observables read positions and
     /// velocities; the next step's forces start from its own prediction).
-    fn plate_and_correct(&mut self, pool: Option<&ThreadPool>, scheme: Integrator) {
+    fn plate_and_correct(&mut self, team: Option<&Team>, scheme: Integrator) {
         let (ep, gp) = (self.params.plate_modulus, self.params.plate_damping);
         let h = 0.5 * self.dt * self.dt;
         let inv_dt = 1.0 / self.dt;
@@ -836,7 +848,7 @@ impl World {
             (&mut self.pos[..], &mut self.psi[..]),
         );
         for_chunks(
-            pool,
+            team,
             mass.len(),
             parts,
             &mut self.scratch,
