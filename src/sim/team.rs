@@ -15,7 +15,8 @@
 //! chunks by an atomic counter). [`Team::run`] returns only when every worker is done
 //! with the job, which is what makes lending the borrowed closure to the workers sound.
 
-use std::cell::UnsafeCell;
+use std::cell::{Cell, UnsafeCell};
+use std::marker::PhantomData;
 use std::panic::{self, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, AtomicU64, AtomicUsize, Ordering};
 use std::sync::Arc;
@@ -54,10 +55,13 @@ unsafe impl Sync for Shared {}
 // SAFETY: as above; the raw pointer is only dereferenced under that protocol.
 unsafe impl Send for Shared {}
 
-/// The threads of one run: the calling thread and `threads - 1` workers.
+/// The threads of one run: the calling thread and `threads - 1` workers. Not `Sync`:
+/// one thread leads (calls [`Team::run`]), and a job must not call `run` itself.
 pub struct Team {
     shared: Arc<Shared>,
     workers: Vec<(JoinHandle<()>, Thread)>,
+    /// Makes the team `Send` but not `Sync`, so that two threads cannot lead at once.
+    _one_leader: PhantomData<Cell<()>>,
 }
 
 impl std::fmt::Debug for Team {
@@ -83,6 +87,7 @@ impl Team {
         let mut team = Team {
             shared,
             workers: Vec::new(),
+            _one_leader: PhantomData,
         };
         for k in 1..threads.max(2) {
             let s = Arc::clone(&team.shared);
