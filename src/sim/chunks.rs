@@ -1,8 +1,8 @@
 //! How one run's loops are split over threads: the items of a loop (polygons, beams or
 //! candidate pairs) are cut into a fixed number of contiguous chunks, each handled by
-//! one call with its own scratch record. On a [`Team`] the threads take the chunks one
-//! by one from a shared counter (no allocation: the chunks wait in a fixed array on the
-//! stack). The caller keeps every sum whose order matters out of the chunks (a chunk
+//! one call with its own scratch record. On a [`Team`] each thread first takes the
+//! chunks of its own block, one by one from that block's counter, then helps with the
+//! others' (no allocation: the chunks wait in a fixed array on the stack). The caller keeps every sum whose order matters out of the chunks (a chunk
 //! only writes its own items and its own scratch, and the caller folds the scratch
 //! records in chunk order), so the results do not depend on the partition, nor on the
 //! thread count, nor on which thread took which chunk: they are bit for bit those of
@@ -134,8 +134,8 @@ pub fn for_chunks_beside<P, S, F, B>(
 {
     let chunks = scratch.len();
     assert!(
-        chunks <= MAX_CHUNKS,
-        "{chunks} chunks: at most {MAX_CHUNKS}"
+        chunks <= MAX_CHUNKS && team.is_none_or(|t| t.threads() <= MAX_CHUNKS),
+        "{chunks} chunks: at most {MAX_CHUNKS}, on at most {MAX_CHUNKS} threads"
     );
     let cut = |c: usize| bound(n, chunks, c + 1) - bound(n, chunks, c);
     match team {

@@ -34,7 +34,7 @@ pub use param_docs::{did_you_mean, param_doc, suggest_key, ParamDoc, PARAM_DOCS}
 pub(crate) use params::MODEL_3;
 pub use params::{Integrator, Lattice, Params, Strength, IMPACT_KEYS, MODEL_VERSION, NEUTRAL_KEYS};
 pub use strength::{beam_thresholds, weibull_cdf, Threshold};
-pub use world::{simulate, simulate_frames, stable_dt, Energies, FrameHook, World};
+pub use world::{simulate, simulate_frames, stable_dt, Energies, FrameHook, World, MAX_THREADS};
 
 /// 2D vector of f64 (cm, cm/s, dyn, ...).
 pub type Vec2 = nalgebra::Vector2<f64>;

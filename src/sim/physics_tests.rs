@@ -448,3 +448,11 @@ fn the_thread_count_changes_no_bit() {
         assert!(one.2 == other.2, "{threads} threads: another state");
     }
 }
+
+/// More threads than a run can be split over is an error, before any disc is built.
+#[test]
+fn too_many_threads_are_refused() {
+    let err = World::with_threads(&Params::default(), MAX_THREADS + 1).unwrap_err();
+    let msg = err.to_string();
+    assert!(msg.contains("at most 64"), "{msg}");
+}

@@ -218,8 +218,8 @@ fn pair_item(
 }
 
 /// Chunks per thread of a run on more than one thread: more chunks than threads even
-/// out the contact loop, whose cost is uneven across the disc (a thread that is done
-/// takes the next chunk).
+/// out the contact loop, whose cost is uneven across the disc (a thread done with its
+/// own block takes the chunks still waiting in the others').
 const CHUNKS_PER_THREAD: usize = 4;
 
 /// The most threads one run may be split over.
