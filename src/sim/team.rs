@@ -12,7 +12,7 @@
 //!
 //! A job is a borrowed closure that the leader and every worker call once; it is the
 //! caller's business to share the work out (see [`super::chunks`], which hands out
-//! chunks by an atomic counter). [`Team::run`] returns only when every worker is done
+//! chunks by atomic counters). [`Team::run`] returns only when every worker is done
 //! with the job, which is what makes lending the borrowed closure to the workers sound.
 
 use std::cell::{Cell, UnsafeCell};
