@@ -251,13 +251,20 @@ mod tests {
     fn parked_workers_wake_for_the_next_job() {
         let team = Team::new(2, "test").unwrap();
         team.run(&|_| {});
-        // Long enough for the worker to park.
-        thread::sleep(SPIN * 3);
+        // Wait (no timing asserted) until the idle worker has parked.
+        let parked = || team.shared.parked.load(Ordering::SeqCst);
+        let start = Instant::now();
+        while parked() == 0 && start.elapsed() < Duration::from_secs(30) {
+            thread::sleep(SPIN);
+        }
+        assert_eq!(parked(), 1, "the idle worker parks after spinning");
         let calls = AtomicUsize::new(0);
         team.run(&|_| {
             calls.fetch_add(1, Ordering::Relaxed);
         });
         assert_eq!(calls.load(Ordering::Relaxed), 2);
+        // Done with the job, the worker is spinning again, not parked.
+        assert_eq!(parked(), 0);
     }
 
     #[test]
