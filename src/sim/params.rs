@@ -181,10 +181,10 @@ impl Default for Lattice {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Strength {
-    /// Breaking threshold of the axial strain, dimensionless (default: 0.0064; see the
+    /// Breaking threshold of the axial strain, dimensionless (default: 0.00704; see the
     /// calibration in reports/PAPER.md).
     pub eps_th: f64,
-    /// Breaking threshold of the end rotation, degrees (default: 0.235; see the
+    /// Breaking threshold of the end rotation, degrees (default: 0.2585; see the
     /// calibration in reports/PAPER.md).
     pub theta_th: f64,
     /// Shape k of the Weibull strength disorder: every beam draws its own thresholds
@@ -201,8 +201,8 @@ pub struct Strength {
 impl Default for Strength {
     fn default() -> Self {
         Strength {
-            eps_th: 0.0064,
-            theta_th: 0.235,
+            eps_th: 0.00704,
+            theta_th: 0.2585,
             weibull_k: 3.0,
             tension_only: true,
             breaking: true,
@@ -506,7 +506,7 @@ mod tests {
             "{text}"
         );
         assert!(
-            text.contains(r#""plate_modulus":100000000000.0,"eps_th":0.0064,"theta_th":0.235,"weibull_k":3.0,"tension_only":true,"breaking":true,"friction":0.0,"#),
+            text.contains(r#""plate_modulus":100000000000.0,"eps_th":0.00704,"theta_th":0.2585,"weibull_k":3.0,"tension_only":true,"breaking":true,"friction":0.0,"#),
             "{text}"
         );
         // Stored parameters with a key this binary does not know are refused.

@@ -202,7 +202,7 @@ fn params_lists_every_key() {
         .find(|l| l.starts_with("eps_th "))
         .expect("an eps_th row");
     assert!(
-        row.contains("0.0064") && row.contains("> 0") && row.contains("breaking threshold"),
+        row.contains("0.00704") && row.contains("> 0") && row.contains("breaking threshold"),
         "{row}"
     );
     let json: serde_json::Value =
