@@ -9,7 +9,9 @@ fitted by least squares to every run (not to the seed means) with 150 <= v0 <= 4
 The centre v_c1 s^p is the inflection of the fitted curve in ln v0. This is a second
 estimate of the m_max inflection, beside the report's local one (the steepest segment of
 the seed-mean curve and a local parabola around it), for grids where the seed mean falls
-too evenly for the local one. Needs numpy and scipy. Run from the repository root:
+too evenly for the local one. Then, with the shape (lo, hi, w) of that fit held, the
+centre alone is fitted to the runs of single files. Needs numpy and scipy. Run from the
+repository root:
 
     python3 reports/experiments/strength-collapse.py
 """
@@ -35,18 +37,32 @@ WHERE j.radius = 30 AND j.theta = 90 AND abs(p.eps_th - ?) < 1e-9
 """
 
 
+# Files whose runs alone get a centre, with the shape of the joint fit held.
+ALONE = [(1.1, "sensitivity-m4e-calibrate"), (1.25, "sensitivity-m4d-strong-seeds1-4"),
+         (0.91, "sensitivity-m4c-calibrate-seeds1-4")]
+
+
+def runs(name, eps, seen):
+    """(v0, m_max/m_tot) of the runs of one committed file at 150-400 cm/s whose keys are
+    not in `seen` (which gets them)."""
+    con = sqlite3.connect(R + name + ".sqlite")
+    out = []
+    for key, v0, m in con.execute(QUERY, (eps,)):
+        if m is None or key in seen or not 150 <= v0 <= 400:
+            continue
+        seen.add(key)
+        out.append((v0, m))
+    return out
+
+
 def main():
     rows, seen = [], set()
     for s, eps, files in SETS:
         n = 0
         for name in files:
-            con = sqlite3.connect(R + name + ".sqlite")
-            for key, v0, m in con.execute(QUERY, (eps,)):
-                if m is None or key in seen or not 150 <= v0 <= 400:
-                    continue
-                seen.add(key)
-                rows.append((s, v0, m))
-                n += 1
+            got = runs(name, eps, seen)
+            rows += [(s, v0, m) for v0, m in got]
+            n += len(got)
         print(f"strength x {s}: {n} runs")
     s, v, m = np.array(rows).T
 
@@ -67,6 +83,16 @@ def main():
         vc = math.exp(ln_vc + p * math.log(k))
         print(f"  x {k}: centre (m_max inflection of the fit) {vc:.1f} +- {vc * sd:.1f} cm/s")
     print(f"  strength for 250 cm/s: x {math.exp((math.log(250) - ln_vc) / p):.3f} of model 4b")
+    eps_of = {k: eps for k, eps, _ in SETS}
+    for k, name in ALONE:
+        va, ma = np.array(runs(name, eps_of[k], set())).T
+        one = least_squares(
+            lambda q: lo + (hi - lo) / (1 + np.exp((np.log(va) - q[0]) / w)) - ma,
+            [math.log(250)])
+        var = (one.fun @ one.fun) / (len(ma) - 1) / (one.jac.T @ one.jac)[0, 0]
+        vc = math.exp(one.x[0])
+        print(f"  {name} alone ({len(ma)} runs, shape held): centre {vc:.1f} +- "
+              f"{vc * math.sqrt(var):.1f} cm/s")
 
 
 if __name__ == "__main__":

@@ -181,11 +181,11 @@ impl Default for Lattice {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Strength {
-    /// Breaking threshold of the axial strain, dimensionless (default: 0.00704; see the
-    /// calibration in reports/PAPER.md).
+    /// Breaking threshold of the axial strain, dimensionless (default: 0.00704, model 4e;
+    /// see the calibration in reports/SENSITIVITY.md, section 6).
     pub eps_th: f64,
-    /// Breaking threshold of the end rotation, degrees (default: 0.2585; see the
-    /// calibration in reports/PAPER.md).
+    /// Breaking threshold of the end rotation, degrees (default: 0.2585, model 4e;
+    /// see the calibration in reports/SENSITIVITY.md, section 6).
     pub theta_th: f64,
     /// Shape k of the Weibull strength disorder: every beam draws its own thresholds
     /// from Weibull laws of scales `eps_th` and `theta_th` and shape k (large k = low
