@@ -6,12 +6,14 @@
 //! d log/linear fits on both sides, and tau (log-binned least squares and maximum
 //! likelihood, the mass floor 3 polygon masses) at the grid velocity nearest v0_c and
 //! at every grid velocity above it, from the fragments pooled over seeds without each
-//! run's largest.
+//! run's largest. Beside the three criteria, the logistic fall of m_max
+//! ([`super::logistic`]), which nothing downstream uses.
 
 use super::critical::{critical_point, CriticalMethod, CriticalPoint, CriticalRun, LocateOptions};
 use super::dataset::{by_velocity, CampaignData};
 use super::fit_options::FitOptions;
 use super::logfit::{fit_log_linear, LogLinearFit, Observation};
+use super::logistic::{logistic_fall, LogisticFall};
 use super::missing::{Estimate, Missing};
 use super::powerlaw::{
     fit_binned, fit_mle, pool_without_largest, BinnedFit, BinnedOptions, MleFit, MleOptions,
@@ -50,6 +52,8 @@ pub struct GroupFits {
     pub critical: Vec<(CriticalMethod, Estimate<CriticalPoint>)>,
     /// The primary critical point (see the module docs).
     pub primary: Estimate<CriticalPoint>,
+    /// The logistic fall of m_max/m_tot: a second estimate of the m_max inflection.
+    pub logistic: Estimate<LogisticFall>,
     /// N_f fits.
     pub nf: Estimate<LogLinearFit>,
     /// Damage fits.
@@ -91,6 +95,8 @@ pub(crate) fn fit_group(
             (m, c)
         })
         .collect();
+    let logistic =
+        logistic_fall(&crit_runs, opts.critical_bootstrap, locate.seed).map_err(Missing::from);
     let primary = critical
         .iter()
         .find_map(|(_, c)| c.as_ref().ok().copied())
@@ -132,6 +138,7 @@ pub(crate) fn fit_group(
         unit_mass,
         critical,
         primary,
+        logistic,
         nf,
         damage,
         tau,

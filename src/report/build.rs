@@ -14,8 +14,8 @@ use super::figures::{choose, crack_figures, observable_figures, series_figures, 
 use super::fits::FitsJson;
 use super::markdown::{render, ReportParts};
 use super::tables::{
-    critical_table, log_fit_table, missing_table, plate_timing_table, points_table, scaling_table,
-    tau_table, vn_collapse_matched_table, vn_collapse_table,
+    critical_table, log_fit_table, logistic_table, missing_table, plate_timing_table, points_table,
+    scaling_table, tau_table, vn_collapse_matched_table, vn_collapse_table,
 };
 use crate::analysis::{fit_all, CampaignData, FitOptions, Fits};
 use crate::store::campaign_results::{
@@ -108,6 +108,7 @@ pub fn write_single(
     let missing = missing_table(&data);
     // The fit tables: the rows of fits.json.
     let critical = critical_table(&model.critical_points);
+    let logistic = logistic_table(&model.mmax_logistic);
     let nf = log_fit_table("nf_fit", "N_f", &model.nf_fit);
     let damage = log_fit_table("damage_fit", "d", &model.damage_fit);
     let tau = tau_table(&model.tau);
@@ -119,6 +120,7 @@ pub fn write_single(
         &points,
         &missing,
         &critical,
+        &logistic,
         &nf,
         &damage,
         &tau,
@@ -153,6 +155,7 @@ pub fn write_single(
         notes: &model.notes,
         missing: &missing,
         critical: &critical,
+        logistic: &logistic,
         nf: &nf,
         damage: &damage,
         tau: &tau,

@@ -13,7 +13,7 @@ use super::format::fmt_num;
 
 use crate::analysis::{
     collapse_of, CampaignData, CriticalMethod, CriticalPoint, Estimate, Fits, GroupFits,
-    LogLinearFit, Missing, SideFit, Stat, TauAt, VnCollapse,
+    LogLinearFit, LogisticFall, Missing, SideFit, Stat, TauAt, VnCollapse,
 };
 
 /// Seconds to milliseconds.
@@ -30,6 +30,9 @@ pub struct FitsJson {
     pub versions: Vec<VersionRow>,
     /// Critical points, per (R, theta) and criterion.
     pub critical_points: Vec<CriticalRow>,
+    /// The logistic fall of m_max, per (R, theta): a second estimate of the m_max
+    /// inflection, which the other fits do not use.
+    pub mmax_logistic: Vec<LogisticRow>,
     /// tau, per (R, theta), velocity and estimator.
     pub tau: Vec<TauRow>,
     /// The N_f fits, per (R, theta) and side of v_c.
@@ -99,6 +102,41 @@ pub struct CriticalRow {
     /// `gap_v0` is wider than four bootstrap errors: the grid is too coarse around
     /// v0_c to resolve it.
     pub coarse_grid: Option<bool>,
+}
+
+/// The logistic fall of m_max/m_tot of one (R, theta) (speeds in cm/s, the specific
+/// energy in erg/g, masses over m_tot).
+#[derive(Debug, Clone, Serialize)]
+pub struct LogisticRow {
+    /// Disc radius R (cm).
+    pub radius: f64,
+    /// Impact angle (degrees).
+    pub theta: f64,
+    /// The centre v0_c, the inflection of the fitted curve in ln v0 (cm/s).
+    pub v0_c: Option<f64>,
+    /// Its bootstrap error over seeds (cm/s).
+    pub v0_c_err: Option<f64>,
+    /// vn_c (cm/s).
+    pub vn_c: Option<f64>,
+    /// Its bootstrap error (cm/s).
+    pub vn_c_err: Option<f64>,
+    /// E0/m_tot at v0_c (erg/g).
+    pub specific_energy_c: Option<f64>,
+    /// Its bootstrap error (erg/g).
+    pub specific_energy_c_err: Option<f64>,
+    /// The plateau below the fall (m_max/m_tot).
+    pub m_hi: Option<f64>,
+    /// The plateau above the fall (m_max/m_tot).
+    pub m_lo: Option<f64>,
+    /// The width of the fall in ln v0.
+    pub width: Option<f64>,
+    /// Root-mean-square residual of the runs about the curve (m_max/m_tot).
+    pub rms: Option<f64>,
+    /// Runs of the (R, theta).
+    pub runs: usize,
+    /// The table's note: why the fall is missing, or that it has no error.
+    #[serde(skip)]
+    pub note: String,
 }
 
 /// One side of a log/linear fit.
@@ -463,6 +501,32 @@ fn critical_row(g: &GroupFits, method: &'static str, c: &Estimate<CriticalPoint>
     }
 }
 
+fn logistic_row(g: &GroupFits) -> LogisticRow {
+    let f: Option<&LogisticFall> = g.logistic.as_ref().ok();
+    let note = match &g.logistic {
+        Ok(f) if f.v0_c_err.is_nan() => "no error: a grid point has a single seed".to_string(),
+        Ok(_) => String::new(),
+        Err(e) => missing(e),
+    };
+    let s = g.theta.to_radians().sin();
+    LogisticRow {
+        radius: g.radius,
+        theta: g.theta,
+        v0_c: f.map(|f| f.v0_c),
+        v0_c_err: f.map(|f| f.v0_c_err),
+        vn_c: f.map(|f| f.v0_c * s),
+        vn_c_err: f.map(|f| f.v0_c_err * s),
+        specific_energy_c: f.map(|f| 0.5 * f.v0_c * f.v0_c),
+        specific_energy_c_err: f.map(|f| f.v0_c * f.v0_c_err),
+        m_hi: f.map(|f| f.m_hi),
+        m_lo: f.map(|f| f.m_lo),
+        width: f.map(|f| f.width),
+        rms: f.map(|f| f.rms),
+        runs: g.runs.len(),
+        note,
+    }
+}
+
 fn tau_rows(g: &GroupFits, t: &TauAt) -> [TauRow; 2] {
     let ls_note = match &t.ls {
         Ok(f) => format!("{} bins, R^2 = {}", f.bins_used, fmt_num(f.r2)),
@@ -654,6 +718,9 @@ pub fn notes(data: &CampaignData, fits: &Fits) -> Vec<Note> {
                 notes.add(&format!("critical point ({})", m.name()), at, e);
             }
         }
+        if let Err(e) = &g.logistic {
+            notes.add("critical point (mmax_logistic)", at, e);
+        }
         if let Err(e) = &g.primary {
             notes.add("tau", at, &format!("no critical point: {e}"));
         }
@@ -755,6 +822,7 @@ impl FitsJson {
                         .map(move |(m, c)| critical_row(g, m.name(), c))
                 })
                 .collect(),
+            mmax_logistic: g.iter().map(logistic_row).collect(),
             tau: g
                 .iter()
                 .flat_map(|g| g.tau.iter().flat_map(move |t| tau_rows(g, t)))

@@ -24,6 +24,8 @@ pub struct ReportParts<'a> {
     pub missing: &'a Table,
     /// Critical points.
     pub critical: &'a Table,
+    /// The logistic fall of m_max.
+    pub logistic: &'a Table,
     /// N_f fits.
     pub nf: &'a Table,
     /// Damage fits.
@@ -279,6 +281,18 @@ fn critical_points(w: &mut String, p: &ReportParts) {
     }
     let _ = writeln!(w);
     table(w, p.critical);
+    let _ = writeln!(
+        w,
+        "A second estimate of the m_max inflection (`mmax_logistic`), which the fits below \
+         do not use: one logistic curve in ln v0, m_lo + (m_hi - m_lo) / (1 + exp((ln v0 - \
+         ln v0_c) / w)), fitted by least squares to m_max/m_tot of every run (not to the \
+         seed means); v0_c is the inflection of the fitted curve. It uses the whole fall, \
+         where `mmax_inflection` uses the steepest segment of the seed means and the \
+         points around it, which a few runs place on a grid where the mean falls about \
+         evenly. It is located only where the grid reaches both plateaus (two widths w \
+         either side of v0_c) with a grid point beyond v0_c on either side.\n"
+    );
+    table(w, p.logistic);
 }
 
 /// The N_f and damage fits, tau and the velocity scaling.

@@ -8,7 +8,9 @@
 
 use std::fmt::Write;
 
-use super::fits::{CollapseRow, CriticalRow, MatchedRow, PlateRow, ScalingRow, SideRow, TauRow};
+use super::fits::{
+    CollapseRow, CriticalRow, LogisticRow, MatchedRow, PlateRow, ScalingRow, SideRow, TauRow,
+};
 use super::format::{csv_field, fmt_est, fmt_num, md_escape};
 use crate::analysis::{CampaignData, PointStats, Stat};
 use crate::store::campaign_results::GridStatus;
@@ -297,6 +299,44 @@ pub fn critical_table(rows: &[CriticalRow]) -> Table {
             r.bracket_v0.map_or(Cell::Missing, |b| Cell::Num(b[0])),
             r.bracket_v0.map_or(Cell::Missing, |b| Cell::Num(b[1])),
             Cell::Int(i64::from(r.rounds)),
+            Cell::Text(r.note.clone()),
+        ]);
+    }
+    t
+}
+
+/// The logistic fall of m_max per (R, theta) (the rows of `fits.json`'s
+/// `mmax_logistic`).
+pub fn logistic_table(rows: &[LogisticRow]) -> Table {
+    let mut t = Table::new(
+        "mmax_logistic",
+        "The m_max inflection by a logistic fall fitted to every run (bootstrap errors over seeds)",
+        vec![
+            Column::new("R", "cm"),
+            Column::new("theta", "deg"),
+            Column::est("v0_c", "cm/s"),
+            Column::est("vn_c", "cm/s"),
+            Column::est("E0/m_tot_c", "erg/g"),
+            Column::new("m_hi", "m_tot"),
+            Column::new("m_lo", "m_tot"),
+            Column::new("width", "ln v0"),
+            Column::new("rms", "m_tot"),
+            Column::new("runs", ""),
+            Column::new("note", ""),
+        ],
+    );
+    for r in rows {
+        t.rows.push(vec![
+            Cell::Exact(r.radius),
+            Cell::Exact(r.theta),
+            est(r.v0_c, r.v0_c_err),
+            est(r.vn_c, r.vn_c_err),
+            est(r.specific_energy_c, r.specific_energy_c_err),
+            Cell::opt(r.m_hi),
+            Cell::opt(r.m_lo),
+            Cell::opt(r.width),
+            Cell::opt(r.rms),
+            Cell::Int(r.runs as i64),
             Cell::Text(r.note.clone()),
         ]);
     }
