@@ -12,7 +12,9 @@
 //! the grid reaches both plateaus: the centre lies inside the grid, at least one grid
 //! point beyond it on either side, and the grid reaches two widths either side of it
 //! (where the curve is within 12 % of its plateaus), else the plateaus are guesses and
-//! the centre with them. The error is the bootstrap over seeds, as for the criteria.
+//! the centre with them; and only when the grid resolves the fall, with at least three
+//! grid points within those two widths, else the fit is a step between two grid
+//! points, anywhere between them. The error is the bootstrap over seeds, as for the criteria.
 
 use super::critical::{grid_of, CriticalRun};
 use super::error::{check_finite, check_positive, AnalysisError, Result};
@@ -90,13 +92,20 @@ fn check(q: &[f64; 4], u: &[f64]) -> Result<()> {
     }
     let n = u.len();
     if c < u[1] || c > u[n - 2] {
-        return Err(AnalysisError::NotBracketed {
-            what: WHAT,
-            reason: format!(
+        let reason = if c < u[0] || c > u[n - 1] {
+            format!(
+                "the fitted centre lies {} the grid ({:.4}-{:.4} cm/s)",
+                if c < u[0] { "below" } else { "above" },
+                u[0].exp(),
+                u[n - 1].exp()
+            )
+        } else {
+            format!(
                 "the fitted centre {:.4} cm/s has no grid point beyond it on one side",
                 c.exp()
-            ),
-        });
+            )
+        };
+        return Err(AnalysisError::NotBracketed { what: WHAT, reason });
     }
     if c - 2.0 * w < u[0] || c + 2.0 * w > u[n - 1] {
         return Err(AnalysisError::NotBracketed {
@@ -106,6 +115,17 @@ fn check(q: &[f64; 4], u: &[f64]) -> Result<()> {
                  fitted centre: {:.4} to {:.4} cm/s)",
                 (c - 2.0 * w).exp(),
                 (c + 2.0 * w).exp()
+            ),
+        });
+    }
+    let inside = u.iter().filter(|&&x| (x - c).abs() <= 2.0 * w).count();
+    if inside < 3 {
+        return Err(AnalysisError::NotBracketed {
+            what: WHAT,
+            reason: format!(
+                "the fall is steeper than the grid resolves ({inside} grid points within two \
+                 widths of the fitted centre {:.4} cm/s; need 3)",
+                c.exp()
             ),
         });
     }
@@ -255,6 +275,16 @@ mod tests {
                 ..
             })
         ));
+    }
+
+    #[test]
+    fn a_step_between_two_grid_points_is_not_located() {
+        let mut runs = sweep(&wide_grid(), 3, 265.0, 0.25, 0.0);
+        for r in &mut runs {
+            r.m_max = if r.v0 <= 250.0 { 0.9 } else { 0.3 };
+        }
+        let e = logistic_fall(&runs, 20, 1).unwrap_err();
+        assert!(e.to_string().contains("steeper than the grid"), "{e}");
     }
 
     #[test]

@@ -290,7 +290,8 @@ fn critical_points(w: &mut String, p: &ReportParts) {
          where `mmax_inflection` uses the steepest segment of the seed means and the \
          points around it, which a few runs place on a grid where the mean falls about \
          evenly. It is located only where the grid reaches both plateaus (two widths w \
-         either side of v0_c) with a grid point beyond v0_c on either side.\n"
+         either side of v0_c) with a grid point beyond v0_c on either side, and three grid \
+         points within those two widths (else the fit is a step between two grid points).\n"
     );
     table(w, p.logistic);
 }
