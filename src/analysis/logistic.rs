@@ -94,7 +94,7 @@ fn check(q: &[f64; 4], u: &[f64]) -> Result<()> {
     if c < u[1] || c > u[n - 2] {
         let reason = if c < u[0] || c > u[n - 1] {
             format!(
-                "the fitted centre lies {} the grid ({:.4}-{:.4} cm/s)",
+                "the fitted centre lies {} the grid ({:.1}-{:.1} cm/s)",
                 if c < u[0] { "below" } else { "above" },
                 u[0].exp(),
                 u[n - 1].exp()
