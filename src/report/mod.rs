@@ -27,4 +27,4 @@ pub use crate::analysis::FitOptions;
 pub use build::ReportSummary;
 pub use error::ReportError;
 pub use format::csv_field;
-pub use write::write_report;
+pub use write::{pictured_runs, write_report};

@@ -12,14 +12,17 @@
 //! run gets a `lean_runs` row with the summary of its series that the report reads in
 //! their stead (the aggregates of [`SERIES_SUMMARY`]), so that the report of a lean
 //! database is the report of the full one. A run that the source holds lean stays
-//! lean, in either kind of export.
+//! lean, in either kind of export. A pictured export ([`Detail::Only`], `shatter export
+//! --pictured`) is leaner still: the break and series rows of only the runs the
+//! report pictures (per (R, theta) the lowest seed at the lowest v0, nearest v_c and at
+//! the highest v0; the caller names them), so that, again, the report is the same.
 
 use std::path::Path;
 
 use super::db::{file_uri, Store, StoreError};
 
 /// How much of each run an export keeps.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub enum Detail {
     /// Every row of every run (but those a lean source already left out).
     #[default]
@@ -27,6 +30,10 @@ pub enum Detail {
     /// The break and series rows of the lowest seed of each grid point only; a
     /// series summary (`lean_runs`) for the other runs.
     Lean,
+    /// The break and series rows of the runs with these job keys only (those that
+    /// `shatter report` pictures: `report::pictured_runs`); a series summary for the
+    /// other runs.
+    Only(Vec<String>),
 }
 
 /// What an export wrote.
@@ -84,7 +91,7 @@ impl Store {
         &self,
         name: &str,
         out: &Path,
-        detail: Detail,
+        detail: &Detail,
     ) -> Result<Exported, StoreError> {
         let out_name = out.display().to_string();
         if out.exists() {
@@ -117,7 +124,7 @@ fn export_into(
     source: &Path,
     name: &str,
     out: &Path,
-    detail: Detail,
+    detail: &Detail,
 ) -> Result<Exported, StoreError> {
     let mut target = Store::open(out)?;
     let wrap = |source| StoreError::Open {
@@ -195,21 +202,50 @@ fn export_into(
             [],
         )
         .map_err(wrap)?;
-        if detail == Detail::Lean {
+        if *detail != Detail::Full {
+            tx.execute_batch("CREATE TEMP TABLE export_lean (run_id INTEGER PRIMARY KEY);")
+                .map_err(wrap)?;
+        }
+        match detail {
+            Detail::Full => {}
             // Per grid point (parameters but the seed, model version) the done run
-            // of the lowest seed keeps its rows; every other run (not lean already)
-            // gets its summary, one of none if it has no series sample.
-            tx.execute_batch(
-                "CREATE TEMP TABLE export_lean (run_id INTEGER PRIMARY KEY);
-                 INSERT INTO temp.export_lean (run_id)
-                 SELECT run_id FROM (
-                     SELECT m.run_id, row_number() OVER (
-                         PARTITION BY j.model_version, json_remove(j.params_json, '$.seed')
-                         ORDER BY j.seed, j.key) AS rank
-                     FROM main.runs m JOIN main.jobs j ON j.key = m.key)
-                 WHERE rank > 1 AND run_id NOT IN (SELECT run_id FROM main.lean_runs);",
-            )
-            .map_err(wrap)?;
+            // of the lowest seed keeps its rows.
+            Detail::Lean => tx
+                .execute_batch(
+                    "INSERT INTO temp.export_lean (run_id)
+                     SELECT run_id FROM (
+                         SELECT m.run_id, row_number() OVER (
+                             PARTITION BY j.model_version, json_remove(j.params_json, '$.seed')
+                             ORDER BY j.seed, j.key) AS rank
+                         FROM main.runs m JOIN main.jobs j ON j.key = m.key)
+                     WHERE rank > 1 AND run_id NOT IN (SELECT run_id FROM main.lean_runs);",
+                )
+                .map_err(wrap)?,
+            // The named runs keep their rows.
+            Detail::Only(keys) => {
+                tx.execute_batch("CREATE TEMP TABLE export_keep (key TEXT PRIMARY KEY);")
+                    .map_err(wrap)?;
+                {
+                    let mut insert = tx
+                        .prepare("INSERT OR IGNORE INTO temp.export_keep (key) VALUES (?1)")
+                        .map_err(wrap)?;
+                    for k in keys {
+                        insert.execute([k]).map_err(wrap)?;
+                    }
+                }
+                tx.execute_batch(
+                    "INSERT INTO temp.export_lean (run_id)
+                     SELECT run_id FROM main.runs
+                     WHERE key NOT IN (SELECT key FROM temp.export_keep)
+                       AND run_id NOT IN (SELECT run_id FROM main.lean_runs);
+                     DROP TABLE temp.export_keep;",
+                )
+                .map_err(wrap)?;
+            }
+        }
+        if *detail != Detail::Full {
+            // Every run that does not keep its rows (and is not lean already) gets its
+            // summary, one of none if it has no series sample.
             tx.execute(
                 &format!(
                     "INSERT INTO main.lean_runs (run_id, {LEAN_COLUMNS})

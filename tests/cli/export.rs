@@ -258,3 +258,110 @@ fn a_lean_export_keeps_what_the_report_reads_and_merges() {
     }
     assert!(!d.path("x.sqlite").exists());
 }
+
+/// `export --pictured`: the break and series rows of only the runs that the report
+/// pictures (per (R, theta) the lowest seed at the lowest v0, nearest v_c and at the
+/// highest v0); the report made of it is the report of the full database byte for
+/// byte, and the file keeps fewer rows than a lean one.
+#[test]
+fn a_pictured_export_keeps_the_pictured_runs_only_and_reports_the_same() {
+    let d = Dir::new();
+    let spec = tiny_spec("p", &[200.0, 300.0, 450.0, 600.0, 900.0], 2)
+        .replace("[model]\n", "[model]\neps_th = 0.0075\ntheta_th = 0.275\n");
+    d.write("p.toml", &spec);
+    d.ok(&["run", "p.toml", "--db", "w.sqlite", "--jobs", "2"]);
+    for sub in ["full", "lean", "pict"] {
+        std::fs::create_dir(d.path(sub)).unwrap();
+    }
+    d.ok(&["export", "p", "--db", "w.sqlite", "--out", "full/p.sqlite"]);
+    d.ok(&[
+        "export",
+        "p",
+        "--db",
+        "w.sqlite",
+        "--out",
+        "lean/p.sqlite",
+        "--lean",
+    ]);
+    let out = d.ok(&[
+        "export",
+        "p",
+        "--db",
+        "w.sqlite",
+        "--out",
+        "pict/p.sqlite",
+        "--pictured",
+    ]);
+    assert!(out.contains("10 job(s), 10 with results"), "{out}");
+    assert!(
+        out.contains("kept for the runs the report pictures"),
+        "{out}"
+    );
+    let kept = |f: &str| {
+        int(
+            &db(&d.path(f)),
+            "SELECT count(*) FROM runs WHERE run_id NOT IN (SELECT run_id FROM lean_runs)",
+        )
+    };
+    // Seed 1 at every v0 in the lean file; two or three velocities of seed 1 here.
+    assert_eq!(kept("lean/p.sqlite"), 5);
+    let pictured = kept("pict/p.sqlite");
+    assert!((2..=3).contains(&pictured), "{pictured} runs kept");
+    let p = db(&d.path("pict/p.sqlite"));
+    assert_eq!(
+        int(
+            &p,
+            "SELECT count(*) FROM breaks b JOIN jobs j USING (key) WHERE j.seed > 1"
+        ),
+        0
+    );
+    // The lowest and the highest v0 of seed 1 keep their rows, and all the fragments
+    // are there.
+    for v0 in [200.0, 900.0] {
+        let sql = format!(
+            "SELECT count(*) FROM series s JOIN jobs j USING (key) WHERE j.seed = 1 AND j.v0 = {v0}"
+        );
+        assert!(int(&p, &sql) > 0, "{sql}");
+    }
+    let w = db(&d.path("w.sqlite"));
+    let all = "SELECT * FROM fragments ORDER BY key, idx";
+    assert_eq!(dump(&w, all), dump(&p, all));
+    drop((w, p));
+
+    // The same report as from the full file, file for file and byte for byte.
+    for sub in ["full", "pict"] {
+        crate::util::ok_in(
+            &d.path(sub),
+            &["report", "p", "--db", "p.sqlite", "--out", "report"],
+        );
+    }
+    let (a, b) = (files(&d.path("full/report")), files(&d.path("pict/report")));
+    assert!(a.iter().any(|(f, _)| f.starts_with("crack_")), "{a:?}");
+    assert_eq!(a.len(), b.len());
+    for ((fa, xa), (fb, xb)) in a.iter().zip(&b) {
+        assert_eq!(fa, fb);
+        assert!(xa == xb, "{fa} differs");
+    }
+    // It merges like a lean file.
+    let out = d.ok(&["merge", "pict/p.sqlite", "--into", "m.sqlite"]);
+    assert!(
+        out.contains(&format!(
+            "{} of the added runs from a lean export",
+            10 - pictured
+        )),
+        "{out}"
+    );
+    // --lean and --pictured together are refused.
+    let both = d.run(&[
+        "export",
+        "p",
+        "--db",
+        "w.sqlite",
+        "--out",
+        "x.sqlite",
+        "--lean",
+        "--pictured",
+    ]);
+    assert!(!both.status.success());
+    assert!(!d.path("x.sqlite").exists());
+}
