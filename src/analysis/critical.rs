@@ -651,6 +651,39 @@ pub struct CriticalPoint {
     pub grid: GridCheck,
 }
 
+/// A critical impact speed and what follows from it at an impact angle: the normal
+/// speed and the specific energy, each with its error.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CriticalSpeed {
+    /// Critical impact speed v0_c (cm/s).
+    pub v0_c: f64,
+    /// Its standard error (cm/s).
+    pub v0_c_err: f64,
+    /// v_n,c = v0_c sin(theta) (cm/s).
+    pub vn_c: f64,
+    /// Its standard error (cm/s).
+    pub vn_c_err: f64,
+    /// E0/m_tot = v0_c^2 / 2 (erg/g).
+    pub specific_energy_c: f64,
+    /// Its standard error, `v0_c * v0_c_err` (erg/g).
+    pub specific_energy_c_err: f64,
+}
+
+impl CriticalSpeed {
+    /// The speed `v0_c` ± `v0_c_err` (cm/s) at impact angle `theta_deg` (degrees).
+    pub fn at(v0_c: f64, v0_c_err: f64, theta_deg: f64) -> Self {
+        let s = theta_deg.to_radians().sin();
+        CriticalSpeed {
+            v0_c,
+            v0_c_err,
+            vn_c: v0_c * s,
+            vn_c_err: v0_c_err * s,
+            specific_energy_c: 0.5 * v0_c * v0_c,
+            specific_energy_c_err: v0_c * v0_c_err,
+        }
+    }
+}
+
 /// Groups runs by v0 (exactly equal speeds, as stored) into grid points of one
 /// observable.
 pub fn grid_of(runs: &[CriticalRun], value: impl Fn(&CriticalRun) -> f64) -> Vec<GridPoint> {
@@ -693,15 +726,15 @@ pub fn critical_point(
             got: grid.len(),
         },
     )?;
-    let s = theta_deg.to_radians().sin();
+    let at = CriticalSpeed::at(loc.v0, loc.v0_err, theta_deg);
     Ok(CriticalPoint {
         method,
-        v0_c: loc.v0,
-        v0_c_err: loc.v0_err,
-        vn_c: loc.v0 * s,
-        vn_c_err: loc.v0_err * s,
-        specific_energy_c: 0.5 * loc.v0 * loc.v0,
-        specific_energy_c_err: loc.v0 * loc.v0_err,
+        v0_c: at.v0_c,
+        v0_c_err: at.v0_c_err,
+        vn_c: at.vn_c,
+        vn_c_err: at.vn_c_err,
+        specific_energy_c: at.specific_energy_c,
+        specific_energy_c_err: at.specific_energy_c_err,
         runs: runs.len(),
         grid_points: grid.len(),
         replicates: loc.replicates,

@@ -150,15 +150,14 @@ pub fn logistic_fall(runs: &[CriticalRun], replicates: usize, seed: u64) -> Resu
     }
     let u: Vec<f64> = v0.iter().map(|v| v.ln()).collect();
     let u = &u;
-    let points = |values: &[Vec<f64>]| -> Vec<(f64, f64)> {
+    // (ln v0, value) of every run, from the values of each grid point in turn.
+    let points = |values: &mut dyn Iterator<Item = &[f64]>| -> Vec<(f64, f64)> {
         values
-            .iter()
             .enumerate()
             .flat_map(|(k, vs)| vs.iter().map(move |&y| (u[k], y)))
             .collect()
     };
-    let values: Vec<Vec<f64>> = grid.iter().map(|g| g.values.clone()).collect();
-    let all = points(&values);
+    let all = points(&mut grid.iter().map(|g| g.values.as_slice()));
     // Start: the plateaus at the extreme grid means, the centre where the means cross
     // half way (the middle of the grid if they never do), width a tenth of the span.
     let means: Vec<f64> = grid
@@ -181,7 +180,7 @@ pub fn logistic_fall(runs: &[CriticalRun], replicates: usize, seed: u64) -> Resu
     check(&q, u)?;
     let spread = bootstrap(replicates, seed, |rs: &mut Resampler| {
         let sample: Vec<Vec<f64>> = grid.iter().map(|g| rs.resample(&g.values)).collect();
-        let (r, _) = fit(&points(&sample), &q);
+        let (r, _) = fit(&points(&mut sample.iter().map(Vec::as_slice)), &q);
         check(&r, u).ok().map(|_| vec![r[2].exp()])
     })?;
     let covered = grid.iter().all(|g| g.values.len() >= 2);

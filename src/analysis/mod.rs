@@ -30,13 +30,14 @@ pub mod seeds;
 pub mod stats;
 pub mod vn_collapse;
 
-pub use critical::{critical_point, CriticalMethod, CriticalPoint, CriticalRun, LocateOptions};
+pub use critical::{
+    critical_point, CriticalMethod, CriticalPoint, CriticalRun, CriticalSpeed, LocateOptions,
+};
 pub use dataset::{by_velocity, CampaignData};
 pub use fit_options::FitOptions;
 pub use fits::{fit_all, Fits};
 pub use group_fits::{GroupFits, TauAt};
 pub use logfit::{LogLinearFit, SideFit};
-pub use logistic::LogisticFall;
 pub use missing::{Estimate, Missing};
 pub use plate_timing::PlateTiming;
 pub use scaling::{collapse_of, CollapseFit};

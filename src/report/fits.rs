@@ -12,8 +12,8 @@ use serde_json::Value;
 use super::format::fmt_num;
 
 use crate::analysis::{
-    collapse_of, CampaignData, CriticalMethod, CriticalPoint, Estimate, Fits, GroupFits,
-    LogLinearFit, LogisticFall, Missing, SideFit, Stat, TauAt, VnCollapse,
+    collapse_of, CampaignData, CriticalMethod, CriticalPoint, CriticalSpeed, Estimate, Fits,
+    GroupFits, LogLinearFit, Missing, SideFit, Stat, TauAt, VnCollapse,
 };
 
 /// Seconds to milliseconds.
@@ -502,22 +502,22 @@ fn critical_row(g: &GroupFits, method: &'static str, c: &Estimate<CriticalPoint>
 }
 
 fn logistic_row(g: &GroupFits) -> LogisticRow {
-    let f: Option<&LogisticFall> = g.logistic.as_ref().ok();
+    let f = g.logistic.as_ref().ok();
     let note = match &g.logistic {
         Ok(f) if f.v0_c_err.is_nan() => "no error: a grid point has a single seed".to_string(),
         Ok(_) => String::new(),
         Err(e) => missing(e),
     };
-    let s = g.theta.to_radians().sin();
+    let at = f.map(|f| CriticalSpeed::at(f.v0_c, f.v0_c_err, g.theta));
     LogisticRow {
         radius: g.radius,
         theta: g.theta,
-        v0_c: f.map(|f| f.v0_c),
-        v0_c_err: f.map(|f| f.v0_c_err),
-        vn_c: f.map(|f| f.v0_c * s),
-        vn_c_err: f.map(|f| f.v0_c_err * s),
-        specific_energy_c: f.map(|f| 0.5 * f.v0_c * f.v0_c),
-        specific_energy_c_err: f.map(|f| f.v0_c * f.v0_c_err),
+        v0_c: at.map(|a| a.v0_c),
+        v0_c_err: at.map(|a| a.v0_c_err),
+        vn_c: at.map(|a| a.vn_c),
+        vn_c_err: at.map(|a| a.vn_c_err),
+        specific_energy_c: at.map(|a| a.specific_energy_c),
+        specific_energy_c_err: at.map(|a| a.specific_energy_c_err),
         m_hi: f.map(|f| f.m_hi),
         m_lo: f.map(|f| f.m_lo),
         width: f.map(|f| f.width),
