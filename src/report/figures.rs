@@ -577,6 +577,14 @@ pub fn series_figures(
                 continue;
             };
             let label = format!("v0 = {} cm/s ({})", fmt_short(run.v0), c.why);
+            if d.lean {
+                set.miss(
+                    Section::TimeSeries,
+                    format!("Time series, {name}, {label}, seed {}", run.seed),
+                    lean_reason(&run.key, &data.info.db, "time series"),
+                );
+                continue;
+            }
             let s = &d.series;
             let pf = s.t.iter().zip(&s.plate_force);
             force = force.series(Series::new(
@@ -635,7 +643,12 @@ pub fn crack_figures(
                 run.seed,
                 c.why
             );
-            match crack_svg(run.n_polygons, details.get(&run.key)) {
+            match crack_svg(
+                run.n_polygons,
+                &run.key,
+                &data.info.db,
+                details.get(&run.key),
+            ) {
                 Ok(svg) => set.svg(
                     Section::CrackPatterns,
                     crack_file_name(g.radius, g.theta, run.v0, run.seed),
@@ -671,10 +684,30 @@ pub fn replay_note(key: &str, db: &str) -> String {
     )
 }
 
-/// Rebuilds the disc of a stored job and draws its crack pattern; checks that the
-/// rebuilt disc is the stored one (polygon count, beam indices).
-fn crack_svg(n_polygons: i64, detail: Option<&JobDetail>) -> std::result::Result<String, String> {
+/// Why a picture of the lean run `key` is not drawn: a lean export left out its `what`;
+/// names the command that recomputes them from `db`.
+fn lean_reason(key: &str, db: &str, what: &str) -> String {
+    let short = &key[..key.len().min(12)];
+    format!(
+        "a lean export left out the {what} of job `{short}`: `shatter simulate --key {short} \
+         --db {db} --picture crack.svg` recomputes them"
+    )
+}
+
+/// Rebuilds the disc of the stored job `key` (of database `db`) and draws its crack
+/// pattern; checks that the rebuilt disc is the stored one (polygon count, beam
+/// indices). Refuses a lean run, whose broken beams are not stored: its picture would
+/// be the intact disc.
+fn crack_svg(
+    n_polygons: i64,
+    key: &str,
+    db: &str,
+    detail: Option<&JobDetail>,
+) -> std::result::Result<String, String> {
     let d = detail.ok_or("the job's parameters are not in the database")?;
+    if d.lean {
+        return Err(lean_reason(key, db, "broken beams"));
+    }
     let params: Params = serde_json::from_str(&d.params_json)
         .map_err(|e| format!("stored parameters do not parse: {e}"))?;
     pictures::stored_run(&params, n_polygons, &d.breaks)
@@ -705,7 +738,9 @@ mod tests {
     }
 
     #[test]
-    fn crack_picture_refuses_a_mismatched_disc() {
+    fn crack_picture_refuses_a_mismatched_disc_and_a_lean_run() {
+        const KEY: &str = "0123456789abcdef";
+        const DB: &str = "runs/x.sqlite";
         let p = Params {
             radius: 3.0,
             ..Params::default()
@@ -725,16 +760,30 @@ mod tests {
             ..JobDetail::default()
         };
         let n = disc.polygons.len() as i64;
-        let svg = crack_svg(n, Some(&good)).unwrap();
+        let svg = crack_svg(n, KEY, DB, Some(&good)).unwrap();
         assert!(
             svg.contains("<svg") && svg.contains("1 broken beam, N_f = "),
             "{svg}"
         );
-        let e = crack_svg(n + 1, Some(&good)).unwrap_err();
+        let e = crack_svg(n + 1, KEY, DB, Some(&good)).unwrap_err();
         assert!(e.contains("polygons"), "{e}");
         let mut bad = good.clone();
         bad.breaks[0].beam = disc.beams.len() as u32 + 5;
-        assert!(crack_svg(n, Some(&bad)).unwrap_err().contains("not a beam"));
-        assert!(crack_svg(n, None).is_err());
+        assert!(crack_svg(n, KEY, DB, Some(&bad))
+            .unwrap_err()
+            .contains("not a beam"));
+        assert!(crack_svg(n, KEY, DB, None).is_err());
+        // A lean run's beams were left out: no picture of an intact disc, a reason.
+        let lean = JobDetail {
+            breaks: Vec::new(),
+            lean: true,
+            ..good
+        };
+        let e = crack_svg(n, KEY, DB, Some(&lean)).unwrap_err();
+        assert!(
+            e.contains("lean export left out the broken beams of job `0123456789ab`")
+                && e.contains("--db runs/x.sqlite"),
+            "{e}"
+        );
     }
 }

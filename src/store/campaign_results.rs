@@ -459,10 +459,14 @@ pub struct JobDetail {
     pub series: RunSeries,
     /// Broken beams, in the order they broke.
     pub breaks: Vec<Break>,
+    /// The run came from a lean export, which left its series and broken beams out
+    /// (it has a `lean_runs` row): `series` and `breaks` are empty, not the run's.
+    pub lean: bool,
 }
 
-/// Loads parameters, time series and broken beams of the jobs `keys` (one query per
-/// table; the keys travel as one JSON array).
+/// Loads parameters, time series and broken beams of the jobs `keys`, and whether a
+/// lean export left the last two out (one query per table; the keys travel as one
+/// JSON array).
 pub fn load_details(conn: &Connection, keys: &[String]) -> Result<HashMap<String, JobDetail>> {
     let list = serde_json::Value::from(keys.to_vec()).to_string();
     let mut out: HashMap<String, JobDetail> = HashMap::new();
@@ -502,6 +506,16 @@ pub fn load_details(conn: &Connection, keys: &[String]) -> Result<HashMap<String
                 t: r.get("t")?,
                 step: r.get::<_, i64>("step")? as u64,
             });
+        }
+    }
+    {
+        let mut stmt = conn.prepare(
+            "SELECT r.key FROM lean_runs l JOIN runs r ON r.run_id = l.run_id
+             WHERE r.key IN (SELECT value FROM json_each(?1))",
+        )?;
+        let mut rows = stmt.query([&list])?;
+        while let Some(r) = rows.next()? {
+            out.entry(r.get("key")?).or_default().lean = true;
         }
     }
     Ok(out)
