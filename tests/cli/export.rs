@@ -365,3 +365,43 @@ fn a_pictured_export_keeps_the_pictured_runs_only_and_reports_the_same() {
     assert!(!both.status.success());
     assert!(!d.path("x.sqlite").exists());
 }
+
+/// A report whose pictured runs came lean out of another campaign's export (here: the
+/// seed-2 runs of a lean export, reported by a campaign of seed 2 alone) draws no crack
+/// picture of an intact disc and no empty time series: each is a missing figure that
+/// says a lean export left the rows out and names the command that recomputes them.
+#[test]
+fn a_report_of_lean_runs_pictures_none_of_them_and_says_why() {
+    let d = Dir::new();
+    d.write("c.toml", &tiny_spec("c", &[300.0, 600.0, 900.0], 2));
+    d.write(
+        "s2.toml",
+        &tiny_spec("s2", &[300.0, 600.0, 900.0], 2).replace("seeds = 2", "seeds = [2]"),
+    );
+    d.ok(&["run", "c.toml", "--db", "w.sqlite", "--jobs", "2"]);
+    d.ok(&[
+        "export",
+        "c",
+        "--db",
+        "w.sqlite",
+        "--out",
+        "lean.sqlite",
+        "--lean",
+    ]);
+    d.ok(&["merge", "lean.sqlite", "--into", "m.sqlite"]);
+    let out = d.ok(&["run", "s2.toml", "--db", "m.sqlite", "--jobs", "2"]);
+    assert!(out.contains("3 jobs, 0 new"), "{out}");
+    d.ok(&["report", "s2", "--db", "m.sqlite", "--out", "rep"]);
+    let names: Vec<String> = std::fs::read_dir(d.path("rep"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    assert!(!names.iter().any(|f| f.starts_with("crack_")), "{names:?}");
+    let md = std::fs::read_to_string(d.path("rep/report.md")).unwrap();
+    assert!(
+        md.contains("a lean export left out the broken beams of job")
+            && md.contains("a lean export left out the time series of job")
+            && md.contains("--db m.sqlite --picture crack.svg` recomputes them"),
+        "{md}"
+    );
+}
