@@ -685,12 +685,11 @@ pub fn replay_note(key: &str, db: &str) -> String {
 }
 
 /// Why a picture of the lean run `key` is not drawn: a lean export left out its `what`;
-/// names the command that recomputes them from `db`.
+/// with the command that recomputes it from `db` (`replay_note`).
 fn lean_reason(key: &str, db: &str, what: &str) -> String {
-    let short = &key[..key.len().min(12)];
     format!(
-        "a lean export left out the {what} of job `{short}`: `shatter simulate --key {short} \
-         --db {db} --picture crack.svg` recomputes them"
+        "a lean export left out the run's {what}. {}",
+        replay_note(key, db)
     )
 }
 
@@ -781,8 +780,8 @@ mod tests {
         };
         let e = crack_svg(n, KEY, DB, Some(&lean)).unwrap_err();
         assert!(
-            e.contains("lean export left out the broken beams of job `0123456789ab`")
-                && e.contains("--db runs/x.sqlite"),
+            e.contains("a lean export left out the run's broken beams. Job `0123456789ab`")
+                && e.contains("--key 0123456789ab --db runs/x.sqlite"),
             "{e}"
         );
     }

@@ -399,9 +399,9 @@ fn a_report_of_lean_runs_pictures_none_of_them_and_says_why() {
     assert!(!names.iter().any(|f| f.starts_with("crack_")), "{names:?}");
     let md = std::fs::read_to_string(d.path("rep/report.md")).unwrap();
     assert!(
-        md.contains("a lean export left out the broken beams of job")
-            && md.contains("a lean export left out the time series of job")
-            && md.contains("--db m.sqlite --picture crack.svg` recomputes them"),
+        md.contains("a lean export left out the run's broken beams. Job `")
+            && md.contains("a lean export left out the run's time series. Job `")
+            && md.contains("--db m.sqlite --picture crack.svg"),
         "{md}"
     );
 }
